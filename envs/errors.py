@@ -1,0 +1,6 @@
+"""Errors for user mistakes in the robot and world layer: each carries one sentence naming the file,
+key or value at fault (scripts print it and exit non-zero, without a traceback)."""
+
+
+class RobotFileError(ValueError):
+    """A robot description file is malformed (the message names the file and the key)."""

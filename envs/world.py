@@ -1,0 +1,322 @@
+"""The world: one PyBullet DIRECT client holding the robot and a scene, used as the collision checker
+for planning and RL, and for the robot's inverse dynamics.
+
+A configuration ``q`` (shape (n,), radians) is *valid* when it lies inside the joint limits (inclusive)
+and no link of the robot is in contact with another non-adjacent link or with a scene object at a
+distance below ``margin`` (metres, default 0: touching is allowed, penetration is not). The base link
+stands on the floor by design; any other scene object that intersects the base is refused when the
+world is built, because PyBullet never reports contacts between the fixed base and static obstacles.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from envs.bullet import pybullet as p
+from envs.robot import Robot
+from scenes import Scene, SceneObject, load as load_scene
+
+#: Joint-space step (rad, largest joint displacement between two checks) of ``motion_valid``.
+DEFAULT_RESOLUTION = 0.01
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One contact found at a configuration: the two parts (link or object names) and the signed
+    distance (m, negative = penetration)."""
+
+    a: str
+    b: str
+    distance: float
+
+
+class World:
+    """The robot in a work cell, in its own PyBullet DIRECT client.
+
+    ``robot``: a ``Robot`` or a robot name/path; ``scene``: a ``Scene``, a scene name/path, or None for
+    an empty cell (just the floor is *not* added: pass ``scenes.load("table")`` or similar for one).
+    ``margin`` (m): configurations closer than this to a collision are invalid.
+
+    ``checks`` counts configurations checked (``is_valid`` calls, including those made by
+    ``motion_valid``). Use as a context manager, or call ``close()``.
+    """
+
+    def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0):
+        self.robot = robot if isinstance(robot, Robot) else Robot.load(robot)
+        if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+            raise ValueError(f"margin must be a non-negative number of metres, got {margin!r}")
+        self.margin = float(margin)
+        self.checks = 0
+        self._cid = p.connect(p.DIRECT)
+        self._n = self.robot.dof
+        self._joints = list(range(self._n))
+        self._lower = self.robot.lower.tolist()
+        self._upper = self.robot.upper.tolist()
+        self.scene: Scene = Scene("empty", ())
+        self._body_names: dict[int, str] = {}
+        self.set_scene(scene if scene is not None else Scene("empty", ()))
+
+    # ------------------------------------------------------------------ building
+    def set_scene(self, scene: Scene | str) -> None:
+        """Replace the cell. The simulation is reset and rebuilt, so no collision shapes leak
+        (PyBullet's ``removeBody`` keeps them, bullet3 #3319)."""
+        scene = load_scene(scene) if isinstance(scene, str) else scene
+        cid = self._cid
+        p.resetSimulation(physicsClientId=cid)
+        p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
+        # Contacts are generated up to this distance; at least the margin, and small so that
+        # far-apart pairs cost nothing.
+        p.setPhysicsEngineParameter(contactBreakingThreshold=max(self.margin, 0.0) + 1e-3, physicsClientId=cid)
+        flags = p.URDF_USE_SELF_COLLISION | p.URDF_USE_INERTIA_FROM_FILE
+        self._robot_id = p.loadURDF(self.robot.urdf_path(), useFixedBase=True, flags=flags, physicsClientId=cid)
+        self._link_names = {-1: self.robot.links[0].name}
+        for j in range(p.getNumJoints(self._robot_id, physicsClientId=cid)):
+            self._link_names[j] = p.getJointInfo(self._robot_id, j, physicsClientId=cid)[12].decode()
+        index = {name: j for j, name in self._link_names.items()}
+        # setCollisionFilterPair does not act on self-collision pairs: filter them when reading contacts.
+        self._allowed_pairs = {(index[a], index[b]) for a, b in self.robot.allowed_collisions}
+        self._allowed_pairs |= {(j, i) for i, j in self._allowed_pairs}
+        for j in self._joints:  # no motors: joints are set kinematically or by torque
+            p.setJointMotorControl2(self._robot_id, j, p.VELOCITY_CONTROL, force=0, physicsClientId=cid)
+        self._body_names = {}
+        self._floor_ids: set[int] = set()
+        for obj in scene.objects:
+            for body in _make_bodies(obj, cid):
+                self._body_names[body] = obj.name
+                if obj.role == "floor":
+                    self._floor_ids.add(body)
+        self.scene = scene
+        self._check_base_clear()
+
+    def _check_base_clear(self) -> None:
+        cid = self._cid
+        for body, name in self._body_names.items():
+            if body in self._floor_ids:
+                continue
+            for pt in p.getClosestPoints(self._robot_id, body, self.margin, linkIndexA=-1, physicsClientId=cid):
+                if pt[8] < self.margin:
+                    raise ValueError(
+                        f"scene {self.scene.name!r}: object {name!r} intersects the robot's base "
+                        f"(distance {pt[8]:.3f} m); move it away from the base"
+                    )
+
+    # ------------------------------------------------------------------ validity
+    def is_valid(self, q) -> bool:
+        """True when ``q`` ((n,) rad) is inside the joint limits and free of self-collision and of
+        collision with the scene. NaN, a wrong length or a non-numeric dtype raise ValueError."""
+        return self.is_valid_unchecked(self._as_q(q))
+
+    def is_valid_unchecked(self, q) -> bool:
+        """``is_valid`` without input checks, for hot loops (OMPL callbacks): ``q`` must be a sequence
+        of n finite floats."""
+        self.checks += 1
+        lower, upper = self._lower, self._upper
+        for i in range(self._n):
+            v = q[i]
+            if v < lower[i] or v > upper[i]:
+                return False
+        cid = self._cid
+        p.resetJointStatesMultiDof(self._robot_id, self._joints, [[v] for v in q], physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
+        margin, robot, allowed = self.margin, self._robot_id, self._allowed_pairs
+        for pt in p.getContactPoints(bodyA=robot, physicsClientId=cid):
+            if pt[8] < margin and not (pt[2] == robot and (pt[3], pt[4]) in allowed):
+                return False
+        return True
+
+    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+        """Whether the straight joint-space segment q0 -> q1 is valid, checked at configurations at most
+        ``resolution`` rad apart on every joint (both ends included)."""
+        a, b = self._as_q(q0), self._as_q(q1)
+        if not (resolution > 0 and math.isfinite(resolution)):
+            raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
+        steps = max(1, int(math.ceil(float(np.max(np.abs(b - a))) / resolution)))
+        for t in _bisection_order(steps):
+            if not self.is_valid_unchecked((a + (b - a) * (t / steps)).tolist()):
+                return False
+        return True
+
+    def contacts(self, q) -> list[Contact]:
+        """The contacts at ``q`` closer than the margin: which link touches which link or object."""
+        q = self._as_q(q)
+        cid = self._cid
+        p.resetJointStatesMultiDof(self._robot_id, self._joints, [[v] for v in q], physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
+        out = []
+        for pt in p.getContactPoints(bodyA=self._robot_id, physicsClientId=cid):
+            if pt[2] == self._robot_id and (pt[3], pt[4]) in self._allowed_pairs:
+                continue
+            if pt[8] < self.margin:
+                a = self._link_names[pt[3]]
+                b = self._link_names[pt[4]] if pt[2] == self._robot_id else self._body_names.get(pt[2], str(pt[2]))
+                out.append(Contact(a, b, float(pt[8])))
+        return out
+
+    def why_invalid(self, q) -> str | None:
+        """One sentence saying why ``q`` is invalid (the joint outside its limit, or the colliding
+        pair), or None when it is valid."""
+        q = self._as_q(q)
+        for i in range(self._n):
+            if not self._lower[i] <= q[i] <= self._upper[i]:
+                return (
+                    f"joint {i + 1} = {q[i]:.4f} rad ({math.degrees(q[i]):.1f} deg) is outside its limits "
+                    f"[{self._lower[i]:.4f}, {self._upper[i]:.4f}] rad"
+                )
+        found = self.contacts(q)
+        if not found:
+            return None
+        worst = min(found, key=lambda c: c.distance)
+        kind = "self-collision" if worst.b in self._link_names.values() else "collision"
+        return f"{kind}: {worst.a} touches {worst.b} (penetration {-worst.distance * 1000:.1f} mm)"
+
+    def clearance(self, q, max_distance: float = 1.0) -> float:
+        """Smallest distance (m) between the robot's moving links and the scene at ``q`` (negative when
+        penetrating); ``max_distance`` when nothing is closer than that. The base against the floor is
+        not counted."""
+        q = self._as_q(q)
+        cid = self._cid
+        p.resetJointStatesMultiDof(self._robot_id, self._joints, [[v] for v in q], physicsClientId=cid)
+        best = float(max_distance)
+        for body in self._body_names:
+            for pt in p.getClosestPoints(self._robot_id, body, max_distance, physicsClientId=cid):
+                if pt[3] == -1 and body in self._floor_ids:
+                    continue
+                best = min(best, pt[8])
+        return best
+
+    # ------------------------------------------------------------------ dynamics
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """Joint torques (N m) for positions q (rad), velocities qd (rad/s) and accelerations qdd
+        (rad/s^2), with gravity 9.81 m/s^2 along -z, from the robot's URDF inertials. Each argument is
+        (n,) or (N, n); the result has the same shape."""
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+        if not (q.shape == qd.shape == qdd.shape) or q.shape[-1] != self._n or q.ndim > 2:
+            raise ValueError(f"q, qd, qdd must all be ({self._n},) or (N, {self._n}); got {q.shape}, {qd.shape}, {qdd.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
+            raise ValueError("q, qd, qdd must be finite (found NaN or infinity)")
+        rows = q.reshape(-1, self._n), qd.reshape(-1, self._n), qdd.reshape(-1, self._n)
+        out = np.empty((rows[0].shape[0], self._n))
+        rid, cid = self._robot_id, self._cid
+        for k in range(out.shape[0]):
+            out[k] = p.calculateInverseDynamics(
+                rid, rows[0][k].tolist(), rows[1][k].tolist(), rows[2][k].tolist(), physicsClientId=cid
+            )
+        return out.reshape(q.shape)
+
+    # ------------------------------------------------------------------ state and life cycle
+    @property
+    def client(self) -> int:
+        """The PyBullet client id (for rendering and custom queries)."""
+        return self._cid
+
+    @property
+    def robot_id(self) -> int:
+        """The robot's body id in the client."""
+        return self._robot_id
+
+    def set_configuration(self, q) -> None:
+        """Place the robot at ``q`` (for rendering); does not count as a check."""
+        q = self._as_q(q)
+        p.resetJointStatesMultiDof(self._robot_id, self._joints, [[v] for v in q], physicsClientId=self._cid)
+
+    def _as_q(self, q) -> np.ndarray:
+        arr = np.asarray(q)
+        if arr.dtype.kind not in "fiu":
+            raise ValueError(f"a configuration must be numeric; got dtype {arr.dtype}")
+        if arr.shape != (self._n,):
+            raise ValueError(f"a configuration must have {self._n} joint values; got shape {arr.shape}")
+        arr = arr.astype(float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"a configuration must be finite; got {arr.tolist()}")
+        return arr
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (idempotent)."""
+        if self._cid is not None and self._cid >= 0:
+            try:
+                p.disconnect(physicsClientId=self._cid)
+            except p.error:
+                pass
+            self._cid = -1
+
+    def __enter__(self) -> "World":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    def __getstate__(self):
+        raise TypeError("a World owns a PyBullet client and cannot be pickled; build one per process")
+
+
+def _bisection_order(steps: int) -> list[int]:
+    """0..steps with the ends first, then midpoints of ever finer halves (finds collisions early)."""
+    order = [0, steps]
+    seen = {0, steps}
+    queue = [(0, steps)]
+    while queue:
+        nxt = []
+        for lo, hi in queue:
+            if hi - lo < 2:
+                continue
+            mid = (lo + hi) // 2
+            if mid not in seen:
+                seen.add(mid)
+                order.append(mid)
+            nxt += [(lo, mid), (mid, hi)]
+        queue = nxt
+    return order
+
+
+def _make_bodies(obj: SceneObject, cid: int) -> list[int]:
+    """Static PyBullet bodies (mass 0) for one scene object; a mesh gives one convex body per part."""
+    pos, orn, rgba = list(obj.position), list(obj.orientation), list(obj.rgba)
+    shapes = []
+    if obj.type == "box":
+        half = [s / 2 for s in obj.size]
+        shapes.append((
+            p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid),
+            p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba, physicsClientId=cid),
+        ))
+    elif obj.type == "cylinder":
+        r, h = obj.size
+        shapes.append((
+            p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=h, physicsClientId=cid),
+            p.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=rgba, physicsClientId=cid),
+        ))
+    elif obj.type == "sphere":
+        shapes.append((
+            p.createCollisionShape(p.GEOM_SPHERE, radius=obj.size[0], physicsClientId=cid),
+            p.createVisualShape(p.GEOM_SPHERE, radius=obj.size[0], rgbaColor=rgba, physicsClientId=cid),
+        ))
+    else:
+        mesh = obj.mesh
+        for part in mesh.parts:
+            verts = mesh.vertices[part]
+            faces = mesh.faces[np.all(np.isin(mesh.faces, part), axis=1)]
+            remap = {int(v): k for k, v in enumerate(part)}
+            indices = [remap[int(v)] for v in faces.reshape(-1)]
+            shapes.append((
+                p.createCollisionShape(p.GEOM_MESH, vertices=verts.tolist(), physicsClientId=cid),
+                p.createVisualShape(
+                    p.GEOM_MESH, vertices=verts.tolist(), indices=indices, rgbaColor=rgba, physicsClientId=cid
+                ),
+            ))
+    return [
+        p.createMultiBody(
+            baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
+            basePosition=pos, baseOrientation=orn, physicsClientId=cid,
+        )
+        for col, vis in shapes
+    ]
