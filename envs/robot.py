@@ -429,7 +429,7 @@ def _parse_shape(spec: dict, to_link: np.ndarray, where: str) -> CollisionShape:
 def _origin(pose: np.ndarray) -> str:
     r, p, y = rpy_from_matrix(pose[:3, :3])
     x = pose[:3, 3]
-    return f'<origin xyz="{x[0]:.9g} {x[1]:.9g} {x[2]:.9g}" rpy="{r:.12g} {p:.12g} {y:.12g}"/>'
+    return f'<origin xyz="{x[0]:.9g} {x[1]:.9g} {x[2]:.9g}" rpy="{r:.17g} {p:.17g} {y:.17g}"/>'
 
 
 def _geometry(shape: CollisionShape) -> str:
@@ -475,8 +475,8 @@ def _urdf(robot: Robot) -> str:
         lines.append(f"    {_origin(origin)}")
         lines.append('    <axis xyz="0 0 1"/>')
         lines.append(
-            f'    <limit lower="{robot.lower[k]:.12g}" upper="{robot.upper[k]:.12g}" '
-            f'effort="{robot.max_torque[k]:.9g}" velocity="{robot.max_velocity[k]:.12g}"/>'
+            f'    <limit lower="{robot.lower[k]:.17g}" upper="{robot.upper[k]:.17g}" '
+            f'effort="{robot.max_torque[k]:.9g}" velocity="{robot.max_velocity[k]:.17g}"/>'
         )
         lines.append("  </joint>")
     last = robot.dof - 1
