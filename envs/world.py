@@ -109,16 +109,20 @@ class World:
     def is_valid(self, q) -> bool:
         """True when ``q`` ((n,) rad) is inside the joint limits and free of self-collision and of
         collision with the scene. NaN, a wrong length or a non-numeric dtype raise ValueError."""
-        return self.is_valid_unchecked(self._as_q(q))
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self._n,):
+            values = q.tolist()  # fast path for the common case; the same checks as _as_q
+            total = sum(values)
+            if total - total != 0:  # NaN or infinity somewhere
+                self._as_q(q)
+            return self.is_valid_unchecked(values)
+        return self.is_valid_unchecked(self._as_q(q).tolist())
 
     def is_valid_unchecked(self, q) -> bool:
         """``is_valid`` without input checks, for hot loops (OMPL callbacks): ``q`` must be a sequence
         of n finite floats."""
         self.checks += 1
-        lower, upper = self._lower, self._upper
-        for i in range(self._n):
-            v = q[i]
-            if v < lower[i] or v > upper[i]:
+        for v, lo, hi in zip(q, self._lower, self._upper):
+            if v < lo or v > hi:
                 return False
         cid = self._cid
         p.resetJointStatesMultiDof(self._robot_id, self._joints, [[v] for v in q], physicsClientId=cid)
