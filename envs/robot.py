@@ -165,6 +165,34 @@ class Robot:
             raise ValueError(f"joint vector contains NaN or infinity: {arr}")
         return arr
 
+    def with_payload(self, mass: float, offset: tuple[float, float, float] = (0.0, 0.0, 0.10)) -> "Robot":
+        """A copy of this robot carrying a point mass ``mass`` (kg) at ``offset`` (m) in the flange
+        frame (default 0.10 m out along the tool axis), merged into the last link's inertial with the
+        parallel-axis theorem. ``mass = 0`` returns the robot unchanged."""
+        if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass >= 0):
+            raise ValueError(f"payload mass must be a non-negative number of kg, got {mass!r}")
+        if mass == 0:
+            return self
+        last = self.dof - 1
+        flange_in_link = _dh(0.0, self.d[last], self.a[last], self.alpha[last])
+        point = (flange_in_link @ np.array([*offset, 1.0]))[:3]
+        link = self.links[-1]
+        total = link.mass + mass
+        com = (link.mass * link.com + mass * point) / total
+
+        def shifted(inertia: np.ndarray, m: float, r: np.ndarray) -> np.ndarray:
+            return inertia + m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+
+        inertia = shifted(link.inertia, link.mass, link.com - com) + shifted(np.zeros((3, 3)), mass, point - com)
+        links = self.links[:-1] + (Link(link.name, total, com, inertia, link.shapes),)
+        return Robot(
+            name=f"{self.name}+{mass:g}kg", description=f"{self.description} Carrying {mass:g} kg.",
+            source=self.source, joint_names=self.joint_names, d=self.d, a=self.a, alpha=self.alpha,
+            offset=self.offset, lower=self.lower, upper=self.upper, max_velocity=self.max_velocity,
+            max_acceleration=self.max_acceleration, max_torque=self.max_torque, links=links,
+            allowed_collisions=self.allowed_collisions, payload=self.payload,
+        )
+
     # ------------------------------------------------------------------ URDF
     def urdf(self) -> str:
         """A URDF of this robot (links with inertials and collision/visual primitives, revolute joints

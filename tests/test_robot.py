@@ -145,3 +145,23 @@ def test_a_new_dh_robot_is_a_new_file(tmp_path):
     assert arm.name == "longarm"
     np.testing.assert_allclose(arm.fk(np.zeros(6))[:3, 3], [0.515, 0.0, 0.852], atol=1e-12)
     assert "<robot name=\"longarm\">" in arm.urdf()
+
+
+def test_payload_adds_its_gravity_torque():
+    from envs import World
+
+    robot = Robot.load()
+    loaded = robot.with_payload(6.0)
+    assert robot.with_payload(0.0) is robot
+    q = np.radians([0, 90, -90, 0, 0, 0])  # upper arm forward, forearm up: flange 0.36 + ... ahead of J2
+    zeros = np.zeros(6)
+    with World(robot) as bare, World(loaded) as heavy:
+        extra = heavy.inverse_dynamics(q, zeros, zeros) - bare.inverse_dynamics(q, zeros, zeros)
+    # The 6 kg point 0.10 m past the flange: its horizontal lever arm about joint 2 is the flange's x
+    # offset from the shoulder (tool axis points up here, so the offset adds no lever arm).
+    pose = robot.fk(q)
+    point = pose[:3, 3] + 0.10 * pose[:3, 2]
+    lever = point[0] - 0.070
+    assert abs(extra[1]) == pytest.approx(6.0 * 9.81 * lever, rel=1e-3)
+    with pytest.raises(ValueError, match="payload mass"):
+        robot.with_payload(-1.0)
