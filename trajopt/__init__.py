@@ -1,0 +1,40 @@
+"""trajopt: time-optimal (and time-energy-optimal) retiming of joint-space paths.
+
+Pipeline: ``Path(states)`` fits a C2 spline q(s), s in [0, 1], through a planner's states;
+``retime(path, Limits(...), inverse_dynamics)`` solves the SOCP of Verscheure et al. (2009) with
+Clarabel and returns a :class:`Trajectory`; ``traj.sample(dt)`` gives t, q, qd, qdd, tau arrays;
+``check_trajectory`` re-checks the spline with a validity callable; ``trajopt.plots`` draws
+the thesis' figures. SI units throughout (rad, s, N m). No simulator or planner imports.
+"""
+
+from .check import check_trajectory
+from .dynamics import batch_inverse_dynamics, path_dynamics
+from .fileio import load_csv, save_csv
+from .limits import Limits
+from .path import Path
+from .retime import DEFAULT_GRID, make_grid, retime
+from .trajectory import Samples, Trajectory
+
+__all__ = [
+    "Path",
+    "Limits",
+    "retime",
+    "Trajectory",
+    "Samples",
+    "check_trajectory",
+    "save_csv",
+    "load_csv",
+    "batch_inverse_dynamics",
+    "path_dynamics",
+    "make_grid",
+    "DEFAULT_GRID",
+    "plot_trajectory",
+]
+
+
+def __getattr__(name: str):
+    if name == "plot_trajectory":  # lazy: keeps matplotlib out of `import trajopt`
+        from .plots import plot_trajectory
+
+        return plot_trajectory
+    raise AttributeError(f"module 'trajopt' has no attribute {name!r}")

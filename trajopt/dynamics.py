@@ -1,0 +1,107 @@
+"""Inverse dynamics along a path: batching detection and the coefficients m(s), c(s), g(s).
+
+The user's ``inverse_dynamics(q, qd, qdd) -> tau`` takes joint positions (rad), velocities (rad/s)
+and accelerations (rad/s^2) and returns joint torques (N m). It may be a per-state function
+((n,) arrays in, (n,) out) or a batched one ((N, n) in, (N, n) out). :func:`batch_inverse_dynamics`
+decides which: with ``batched=None`` it calls the function once on the (N, n) arrays and uses the
+result if it has shape (N, n) *and* its first and last rows equal per-state calls on those rows
+(so a per-state function that happens to broadcast is not mistaken for a batched one); otherwise,
+or if the batched call raises, it loops over the rows. ``batched=True``/``False`` skips the test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["InverseDynamics", "batch_inverse_dynamics", "PathDynamics", "path_dynamics"]
+
+InverseDynamics = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
+
+
+def _loop(fn: InverseDynamics, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray[np.float64]:
+    out = np.empty_like(q)
+    for i in range(q.shape[0]):
+        out[i] = np.asarray(fn(q[i], qd[i], qdd[i]), dtype=float).reshape(q.shape[1])
+    return out
+
+
+def batch_inverse_dynamics(
+    fn: InverseDynamics,
+    q: NDArray[np.float64],
+    qd: NDArray[np.float64],
+    qdd: NDArray[np.float64],
+    batched: Optional[bool] = None,
+) -> NDArray[np.float64]:
+    """Evaluate `fn` on every row of the (N, n) arrays; returns (N, n) torques (N m).
+
+    See the module docstring for how `batched` (None: detect) is handled.
+    """
+    q, qd, qdd = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, qdd))
+    if batched is False or q.shape[0] == 1:
+        return _loop(fn, q, qd, qdd)
+    try:
+        out = np.asarray(fn(q, qd, qdd), dtype=float)
+    except Exception:
+        if batched:
+            raise
+        return _loop(fn, q, qd, qdd)
+    if batched:
+        if out.shape != q.shape:
+            raise ValueError(f"batched inverse_dynamics returned shape {out.shape}, expected {q.shape}")
+        return out
+    if out.shape == q.shape:
+        ends = [0, q.shape[0] - 1]
+        ref = _loop(fn, q[ends], qd[ends], qdd[ends])
+        if np.allclose(out[ends], ref, rtol=1e-9, atol=1e-9):
+            return out
+    return _loop(fn, q, qd, qdd)
+
+
+@dataclass(frozen=True)
+class PathDynamics:
+    """Path quantities on a grid s_0..s_K (K+1 points, n joints).
+
+    q, dq, ddq: (K+1, n) q(s), q'(s), q''(s). m, c, g: (K+1, n) or None (no dynamics), such that
+    tau = m(s) s'' + c(s) s'^2 + g(s) (N m).
+    """
+
+    s: NDArray[np.float64]
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    ddq: NDArray[np.float64]
+    m: Optional[NDArray[np.float64]]
+    c: Optional[NDArray[np.float64]]
+    g: Optional[NDArray[np.float64]]
+
+
+def path_dynamics(
+    path: "object",
+    s: NDArray[np.float64],
+    inverse_dynamics: Optional[InverseDynamics] = None,
+    batched: Optional[bool] = None,
+) -> PathDynamics:
+    """Evaluate q, q', q'' and (if `inverse_dynamics`) m, c, g at the grid `s` (K+1,).
+
+    Three inverse-dynamics evaluations per grid point, stacked into one (3(K+1), n) batch:
+    g = ID(q, 0, 0), m = ID(q, 0, q') - g, c = ID(q, q', q'') - g.
+    """
+    q, dq, ddq = path.q(s), path.dq(s), path.ddq(s)
+    if inverse_dynamics is None:
+        return PathDynamics(s, q, dq, ddq, None, None, None)
+    z = np.zeros_like(q)
+    tau = batch_inverse_dynamics(
+        inverse_dynamics,
+        np.vstack([q, q, q]),
+        np.vstack([z, z, dq]),
+        np.vstack([z, dq, ddq]),
+        batched=batched,
+    )
+    n = len(s)
+    g = tau[:n]
+    if not np.all(np.isfinite(tau)):
+        raise ValueError("inverse_dynamics returned non-finite torques on the path")
+    return PathDynamics(s, q, dq, ddq, tau[n : 2 * n] - g, tau[2 * n :] - g, g)

@@ -1,0 +1,176 @@
+"""C2 path parametrisation q(s), s in [0, 1], through a planner's joint-space states.
+
+The planner returns a polyline of states (N, n) whose straight segments it checked for collision.
+:class:`Path` fits a cubic spline over the normalised chord length (cumulative joint-space
+Euclidean distance divided by the total), so s = 0 at the first state and s = 1 at the last, and
+|q'(s)| is close to the path length L (rad) everywhere. The spline deviates from the polyline near
+corners: :attr:`Path.max_deviation` says by how much, and the caller must re-check the spline for
+collisions (see :func:`trajopt.check_trajectory`).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicSpline
+
+__all__ = ["Path"]
+
+BoundaryCondition = Literal["tangent", "natural", "not-a-knot"]
+
+
+def _validate_states(states: ArrayLike) -> NDArray[np.float64]:
+    """Return `states` as a float (N, n) array or raise ValueError naming the problem."""
+    try:
+        arr = np.asarray(states, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"path states must be a numeric (N, n) array: {exc}") from None
+    if arr.ndim != 2:
+        raise ValueError(
+            f"path states must be a 2-D array of shape (N, n), got {arr.ndim}-D with shape {arr.shape}"
+        )
+    if arr.shape[1] < 1:
+        raise ValueError(f"path states must have at least one joint column, got shape {arr.shape}")
+    if arr.shape[0] < 2:
+        raise ValueError(f"a path needs at least two states, got {arr.shape[0]}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise ValueError(
+            f"path state {row} has a non-finite value ({arr[row, col]}) for joint {col + 1}"
+        )
+    return arr
+
+
+def _drop_short_segments(states: NDArray[np.float64], min_segment: float) -> NDArray[np.float64]:
+    """Remove states closer than `min_segment` (rad) to the previous kept state.
+
+    The first and last states are always kept exactly: when the last state is too close to the
+    previous kept one, that one is dropped instead.
+    """
+    kept = [0]
+    for i in range(1, len(states)):
+        if np.linalg.norm(states[i] - states[kept[-1]]) > min_segment:
+            kept.append(i)
+    last = len(states) - 1
+    if kept[-1] != last:
+        if len(kept) > 1:
+            kept[-1] = last
+        else:
+            kept.append(last)
+    return states[kept]
+
+
+class Path:
+    """Cubic-spline path q(s) through joint-space states, s in [0, 1].
+
+    Parameters
+    ----------
+    states:
+        (N, n) joint positions (rad), N >= 2, all finite.
+    bc_type:
+        ``"tangent"`` (default): q'(0) and q'(1) point along the first and last polyline segment,
+        so the spline leaves the start and reaches the goal along the segments the planner checked;
+        ``"natural"``: q''(0) = q''(1) = 0; ``"not-a-knot"``: scipy's default.
+    min_segment:
+        States closer than this (rad, Euclidean in joint space) to the previous kept state are
+        dropped, which removes repeated states and zero-length segments (default 1e-9 rad).
+
+    Attributes
+    ----------
+    knots: (M,) s values of the kept states, 0 = knots[0] < ... < knots[-1] = 1.
+    states: (M, n) the kept states (rad).
+    length: total polyline length L (rad).
+    max_deviation: max over s of ||q(s) - q_lin(s)||_2 (rad), q_lin the polyline at the same s.
+    n_dof: number of joints n.
+
+    Raises
+    ------
+    ValueError: fewer than two states, non-2-D input, no joint column, NaN/inf, or all states
+        coinciding (zero-length path).
+    """
+
+    def __init__(
+        self,
+        states: ArrayLike,
+        bc_type: BoundaryCondition = "tangent",
+        min_segment: float = 1e-9,
+    ) -> None:
+        arr = _validate_states(states)
+        if not (np.isfinite(min_segment) and min_segment >= 0):
+            raise ValueError(f"min_segment must be finite and >= 0, got {min_segment}")
+        arr = _drop_short_segments(arr, min_segment)
+        seg = np.linalg.norm(np.diff(arr, axis=0), axis=1)
+        length = float(seg.sum())
+        if len(arr) < 2 or length <= min_segment or not np.all(seg > 0):
+            raise ValueError(
+                "path has zero length: all states coincide (within "
+                f"{min_segment:g} rad), there is nothing to retime"
+            )
+        knots = np.concatenate([[0.0], np.cumsum(seg) / length])
+        knots[-1] = 1.0
+        if bc_type == "tangent":
+            t0 = (arr[1] - arr[0]) / (knots[1] - knots[0])
+            t1 = (arr[-1] - arr[-2]) / (knots[-1] - knots[-2])
+            bc = ((1, t0), (1, t1))
+        elif bc_type in ("natural", "not-a-knot"):
+            bc = bc_type
+        else:
+            raise ValueError(f"bc_type must be 'tangent', 'natural' or 'not-a-knot', got {bc_type!r}")
+        self.states: NDArray[np.float64] = arr
+        self.knots: NDArray[np.float64] = knots
+        self.length: float = length
+        self.n_dof: int = arr.shape[1]
+        self.bc_type: str = bc_type
+        self._spline = CubicSpline(knots, arr, axis=0, bc_type=bc)
+        self._d1 = self._spline.derivative(1)
+        self._d2 = self._spline.derivative(2)
+        self.max_deviation: float = self._deviation()
+
+    def _deviation(self, per_segment: int = 32) -> float:
+        """Max Euclidean distance (rad) between the spline and the polyline at equal s."""
+        u = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
+        s = (self.knots[:-1, None] + np.diff(self.knots)[:, None] * u[None, :]).ravel()
+        lin = np.column_stack(
+            [np.interp(s, self.knots, self.states[:, j]) for j in range(self.n_dof)]
+        )
+        if s.size == 0:
+            return 0.0
+        return float(np.max(np.linalg.norm(self._spline(s) - lin, axis=1)))
+
+    @staticmethod
+    def _s(s: ArrayLike) -> NDArray[np.float64]:
+        arr = np.asarray(s, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("path coordinate s must be finite")
+        return np.clip(arr, 0.0, 1.0)
+
+    def q(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Joint positions (rad): s of shape (K,) gives (K, n); a scalar s gives (n,)."""
+        return self._spline(self._s(s))
+
+    def dq(self, s: ArrayLike) -> NDArray[np.float64]:
+        """First derivative q'(s) (rad per unit s), same shapes as :meth:`q`."""
+        return self._d1(self._s(s))
+
+    def ddq(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Second derivative q''(s) (rad per unit s squared), same shapes as :meth:`q`."""
+        return self._d2(self._s(s))
+
+    def __call__(self, s: ArrayLike, order: int = 0) -> NDArray[np.float64]:
+        """q(s) for order 0, q'(s) for 1, q''(s) for 2 (toppra's path protocol)."""
+        if order == 0:
+            return self.q(s)
+        if order == 1:
+            return self.dq(s)
+        if order == 2:
+            return self.ddq(s)
+        raise ValueError(f"order must be 0, 1 or 2, got {order}")
+
+    def __repr__(self) -> str:
+        return (
+            f"Path(n_dof={self.n_dof}, states={len(self.states)}, length={self.length:.4g} rad, "
+            f"max_deviation={self.max_deviation:.3g} rad)"
+        )

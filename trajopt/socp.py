@@ -1,0 +1,481 @@
+"""Sparse SOCP of Verscheure et al. (2009) for time(-energy)-optimal retiming, solved by Clarabel.
+
+Grid s_0 < ... < s_K, ds_k = s_{k+1} - s_k. Unknowns b_k = s'^2 (k = 0..K); s'' = a_k is constant on
+interval k and eliminated, a_k = (b_{k+1} - b_k) / (2 ds_k). Time T = sum_k 2 ds_k d_k with
+c_k <= sqrt(b_k) and d_k (c_k + c_{k+1}) >= 1 + gamma/2 (|tau_k^+ / tau_max|^2 + |tau_{k+1}^- / tau_max|^2)
+(rotated cones; the right-hand side of the seed's (5.32) must read c_{k+1} + c_k + d_k), where
+tau_k^+ and tau_{k+1}^- are the torques at the two ends of interval k. Acceleration
+qdd = q' a + q'' b and torque tau = m a + c b + g are bounded at BOTH ends of every interval (with
+b_k and with b_{k+1}, both with a_k), velocity as q'_i^2 b_k <= v_i^2, i.e. b_k <= bmax_k.
+
+Variables are scaled for conditioning: b = B x_b, c = sqrt(B) x_c, d = x_d / sqrt(B), objective
+sum 2 ds_k x_d,k = T sqrt(B), with B a typical value of s'^2 estimated from the limits.
+Clarabel's form: min q^T x  s.t.  A x + s = h, s in (zero cone, nonnegative cone, SOCs).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from .dynamics import PathDynamics
+from .limits import Limits
+
+__all__ = ["VelocityPoints", "velocity_points", "Socp", "build_socp", "solve_socp", "max_boundary_speed", "SolveResult", "KIND_NAMES", "velocity_bound"]
+
+KIND_B_NONNEG, KIND_VELOCITY, KIND_ACCELERATION, KIND_TORQUE = 0, 1, 2, 3
+KIND_NAMES = {KIND_B_NONNEG: "s'^2 >= 0", KIND_VELOCITY: "velocity", KIND_ACCELERATION: "acceleration", KIND_TORQUE: "torque"}
+
+
+def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Max s'^2 allowed by velocity limits at each grid point, and the binding joint (0-based).
+
+    dq: (K+1, n) q'(s); vel: (2, n) [lower; upper] rad/s or None. Returns ((K+1,), (K+1,)); inf and
+    -1 where no joint moves or there are no velocity limits.
+    """
+    K1, n = dq.shape
+    if vel is None:
+        return np.full(K1, np.inf), np.full(K1, -1, dtype=np.int64)
+    bound = np.where(dq > 0, vel[1][None, :], vel[0][None, :])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per = np.where(dq != 0, (bound / dq) ** 2, np.inf)
+    j = np.argmin(per, axis=1)
+    bmax = per[np.arange(K1), j]
+    return bmax, np.where(np.isfinite(bmax), j, -1)
+
+
+@dataclass(frozen=True)
+class VelocityPoints:
+    """Velocity checks inside intervals: on interval k[j] at fraction u[j] (s = s[j]), s'^2 must
+    stay below bmax[j] (1/s^2; inf: unbounded), set by joint joint[j] (0-based). All (M,) arrays."""
+
+    k: NDArray[np.int64]
+    u: NDArray[np.float64]
+    s: NDArray[np.float64]
+    bmax: NDArray[np.float64]
+    joint: NDArray[np.int64]
+    n_regular: int = 0  # the first n_regular entries are len(fractions) points on each interval, in order
+
+
+def velocity_points(
+    path, s: NDArray[np.float64], vel: Optional[NDArray[np.float64]], fractions: tuple[float, ...] = (0.25, 0.5, 0.75)
+) -> VelocityPoints:
+    """Where to check velocity inside the intervals of grid `s` (K+1,): at `fractions` of every
+    interval, and at every interior extremum of a joint's q'_i(s) (a zero of q''_i between the
+    interval's ends, by linear interpolation, exact when the interval lies in one spline piece).
+    s'^2 is linear in s on an interval while the velocity bound v^2 / q'(s)^2 is curved (mostly
+    convex), so checking the ends only lets s' overshoot in between; each check point cuts it."""
+    e = np.zeros(0, dtype=np.int64)
+    if vel is None:
+        return VelocityPoints(e, np.zeros(0), np.zeros(0), np.zeros(0), e)
+    K = len(s) - 1
+    ds = np.diff(s)
+    dd = path.ddq(s)
+    k_pk, j_pk = np.nonzero(dd[:-1] * dd[1:] < 0)
+    d0, d1 = dd[k_pk, j_pk], dd[k_pk + 1, j_pk]
+    u_pk = np.clip(d0 / (d0 - d1), 0.0, 1.0)
+    fr = np.asarray(fractions, dtype=float)
+    k = np.concatenate([np.repeat(np.arange(K), fr.size), k_pk])
+    u = np.concatenate([np.tile(fr, K), u_pk])
+    sv = s[k] + u * ds[k]
+    bm, jm = velocity_bound(path.dq(sv), vel)
+    return VelocityPoints(k, u, sv, bm, jm, n_regular=K * fr.size)
+
+
+@dataclass
+class Socp:
+    """The assembled conic problem plus the metadata needed to read the solution back.
+
+    Variable layout x = [x_b (K+1), x_c (K+1), x_d (K)]. `rows_*` describe the nonnegative-cone
+    rows: kind (KIND_*), joint (0-based, -1 if none), grid index of the point where the row is
+    evaluated (the interval's start for midpoints), its s value, side (+1 upper, -1 lower).
+    """
+
+    P: sp.csc_matrix
+    q: NDArray[np.float64]
+    A: sp.csc_matrix
+    h: NDArray[np.float64]
+    cones: list
+    n_zero: int
+    n_nonneg: int
+    K: int
+    B: float
+    rows_kind: NDArray[np.int64]
+    rows_joint: NDArray[np.int64]
+    rows_point: NDArray[np.int64]
+    rows_s: NDArray[np.float64]
+    rows_side: NDArray[np.int64]
+    bmax: NDArray[np.float64]
+    build_time: float = 0.0
+    n_candidates: int = 0
+
+    @property
+    def n_var(self) -> int:
+        return 3 * self.K + 2
+
+
+@dataclass
+class SolveResult:
+    """Solver output: status name, b = s'^2 on the grid (K+1,), objective T (s) and timing."""
+
+    status: str
+    b: NDArray[np.float64]
+    objective: float
+    solve_time: float
+    iterations: int
+    x: NDArray[np.float64]
+
+
+def _scale_estimate(pd: PathDynamics, limits: Limits, bmax: NDArray[np.float64]) -> float:
+    """Order of magnitude of s'^2 on this path, from whichever limits are given."""
+    cand = [bmax]
+    if limits.acceleration is not None:
+        am = np.min(np.abs(limits.acceleration), axis=0)
+        with np.errstate(divide="ignore"):
+            cand.append(np.min(am / (np.abs(pd.dq) + np.abs(pd.ddq)), axis=1))
+    if limits.torque is not None and pd.m is not None:
+        lo, hi = limits.torque
+        room = np.maximum(np.minimum(hi - pd.g, pd.g - lo), 1e-3 * (hi - lo))
+        with np.errstate(divide="ignore"):
+            cand.append(np.min(room / (np.abs(pd.m) + np.abs(pd.c)), axis=1))
+    est = np.min(np.vstack(cand), axis=0)
+    est = est[np.isfinite(est) & (est > 0)]
+    if est.size == 0:
+        return 1.0
+    return float(np.median(est))
+
+
+_BIG = 1e9  # stands in for an absent box bound (scaled s'^2 units are O(1))
+
+
+def _redundant(
+    alpha: NDArray, beta: NDArray, h: NDArray, x0max: NDArray, x1max: NDArray, rtol: float = 1e-9
+) -> NDArray[np.bool_]:
+    """Rows alpha x + beta y <= h ((K, R) arrays, one polygon per interval, (x, y) = (x_k, x_{k+1}))
+    that are redundant in their interval's polygon, which also has the box rows x >= 0, y >= 0,
+    x <= x0max_k, y <= x1max_k (always kept; inf: absent).
+
+    Exact 2-D test by polar duality: with p0 = (t, t) strictly inside the polygon, row i is
+    d_i . (p - p0) <= 1 with d_i = (alpha_i, beta_i) / (h_i - (alpha_i + beta_i) t), and the
+    irredundant rows are the vertices of the convex hull of the points d_i. The hulls of all
+    intervals are found at once: sort the points by angle, then repeatedly drop every point lying
+    strictly inside the triangle (origin, previous live point, next live point). Points on a hull
+    edge (within `rtol`) and duplicates are kept, so nearly-active rows stay. Intervals without a
+    strictly interior p0 are left unpruned. Every dropped row is implied by kept rows of its own
+    interval, so the problem's feasible set is unchanged.
+    """
+    K, R = alpha.shape
+    X0 = np.minimum(x0max, _BIG)
+    X1 = np.minimum(x1max, _BIG)
+    sab = alpha + beta
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tl = np.where(sab > 0, h / sab, np.inf).min(axis=1)
+    t = 0.5 * np.minimum(np.minimum(tl, X0), X1)
+    t = np.where(np.isfinite(t) & (t > 0), t, np.where(np.isfinite(t), 0.0, 1.0))
+    one, zer = np.ones((1, K)), np.zeros((1, K))
+    # layout (R + 4, K): rows of the polygon along axis 0, intervals along axis 1
+    ax = np.vstack([alpha.T, -one, zer, one, zer])
+    ay = np.vstack([beta.T, zer, -one, zer, one])
+    hh = np.vstack([h.T, zer, zer, X0[None, :], X1[None, :]])
+    sl = hh - (ax + ay) * t[None, :]
+    scale = np.abs(ax) + np.abs(ay) + np.abs(hh)
+    ok = np.all(sl > 1e-12 * scale, axis=0)  # p0 strictly inside
+    sl = np.where(ok[None, :], sl, 1.0)
+    dx, dy = ax / sl, ay / sl
+    R4 = R + 4
+    order = np.argsort(np.arctan2(dy, dx), axis=0, kind="stable")
+    cols = np.arange(K)[None, :]
+    flat = order * K + cols
+    dx = dx.ravel()[flat]
+    dy = dy.ravel()[flat]
+    alive = np.broadcast_to(ok[None, :], (R4, K)).copy()  # only intervals with p0 take part
+    idx = np.arange(R4)[:, None]
+    dead_hi = np.full((1, K), R4)
+    for _ in range(R4):
+        pin = np.maximum.accumulate(np.where(alive, idx, -1), axis=0)
+        last = pin[-1:]
+        prev = np.vstack([last, pin[:-1]])
+        prev = np.where(prev < 0, last, prev)
+        nin = np.minimum.accumulate(np.where(alive, idx, dead_hi)[::-1], axis=0)[::-1]
+        first = nin[:1]
+        nxt = np.vstack([nin[1:], first])
+        nxt = np.where(nxt >= R4, first, nxt)
+        fp, fn = (prev * K + cols).ravel(), (nxt * K + cols).ravel()
+        ux, uy = dx.ravel()[fp].reshape(R4, K), dy.ravel()[fp].reshape(R4, K)
+        vx, vy = dx.ravel()[fn].reshape(R4, K) - ux, dy.ravel()[fn].reshape(R4, K) - uy
+        px, py = dx - ux, dy - uy
+        cross = vx * py - vy * px
+        inside = alive & (cross > 0) & (prev != nxt)
+        inside &= cross * cross > (rtol * rtol) * (vx * vx + vy * vy) * (px * px + py * py)
+        if not inside.any():
+            break
+        alive &= ~inside
+    kept_sorted = alive | ~ok[None, :]
+    out = np.empty((R4, K), dtype=bool)
+    out.ravel()[flat.ravel()] = ~kept_sorted.ravel()
+    return out[:R].T
+
+
+class _Rows:
+    """Accumulates nonnegative-cone rows  coef_k x_b[k] + coef_k1 x_b[k+1] <= h  (COO form,
+    A = coef so that s = h - A x >= 0) with their metadata."""
+
+    def __init__(self, row0: int) -> None:
+        self.r = row0
+        self.rows: list = []
+        self.cols: list = []
+        self.vals: list = []
+        self.h: list = []
+        self.meta: dict[str, list] = {"kind": [], "joint": [], "point": [], "s": [], "side": []}
+
+    def add(self, k: NDArray, ck: NDArray, ck1: Optional[NDArray], h: NDArray, kind,
+            joint: NDArray, point: NDArray, sval: NDArray, side: NDArray) -> None:
+        nr = len(k)
+        rr = self.r + np.arange(nr)
+        self.rows.append(rr); self.cols.append(k); self.vals.append(ck)
+        if ck1 is not None:
+            self.rows.append(rr); self.cols.append(k + 1); self.vals.append(ck1)
+        self.h.append(h)
+        for key, v in (("kind", kind), ("joint", joint), ("point", point), ("s", sval), ("side", side)):
+            self.meta[key].append(np.broadcast_to(np.asarray(v), (nr,)))
+        self.r += nr
+
+
+def build_socp(
+    pd: PathDynamics,
+    limits: Limits,
+    gamma: float = 0.0,
+    start_b: float = 0.0,
+    end_b: float = 0.0,
+    pd_mid: Optional[PathDynamics] = None,
+    vel_points: Optional["VelocityPoints"] = None,
+    prune: bool = True,
+) -> Socp:
+    """Assemble the sparse SOCP for the grid data `pd` (see module docstring).
+
+    start_b, end_b: s'^2 at s = 0 and s = 1 (1/s^2). pd_mid: path data at the interval midpoints
+    (K points); when given, acceleration and (if pd_mid has dynamics) torque limits are also
+    enforced there, with b = (b_k + b_{k+1}) / 2 and s'' = a_k. vel_points: extra velocity checks
+    inside intervals (see :func:`velocity_points`). prune: drop the rows that
+    are redundant on their own interval (exact: the feasible set is unchanged, see _redundant).
+    """
+    t0 = time.perf_counter()
+    s = pd.s
+    K = len(s) - 1
+    n = pd.dq.shape[1]
+    ds = np.diff(s)
+    bmax, vj = velocity_bound(pd.dq, limits.velocity)
+    B = _scale_estimate(pd, limits, bmax)
+    iB, iC, iD = 0, K + 1, 2 * K + 2
+    nv = 3 * K + 2
+    kk = np.arange(K)
+
+    # zero cone: x_b0 = start_b / B, x_bK = end_b / B
+    # zero cone: x_b0, x_bK fixed by the boundary speeds, and x_c0, x_cK = their square roots
+    # (no cone at the ends: with b = 0 it would have no strictly feasible point, which slows the
+    # interior-point method down; likewise no x_b >= 0 or velocity rows at the ends)
+    z_rows, z_cols, z_vals = [np.arange(4)], [np.array([iB, iB + K, iC, iC + K])], [np.ones(4)]
+    z_h = np.array([start_b / B, end_b / B, np.sqrt(start_b / B), np.sqrt(end_b / B)])
+    n_zero = 4
+    k1 = np.arange(1, K)  # interior grid points
+
+    rows = _Rows(n_zero)
+    # x_b >= 0:  s = x_b  ->  A = -1, h = 0
+    rows.add(k1, -np.ones(K - 1), None, np.zeros(K - 1), KIND_B_NONNEG, np.full(K - 1, -1), k1, s[k1], -np.ones(K - 1, dtype=np.int64))
+    # velocity at grid points: x_b,k <= bmax_k / B (normalised), only where bounded
+    fin = k1[np.isfinite(bmax[k1])]
+    rows.add(fin, B / bmax[fin], None, np.ones(fin.size), KIND_VELOCITY, vj[fin], fin, s[fin], np.ones(fin.size, dtype=np.int64))
+
+    # Rows on interval k couple only (x_k, x_{k+1}): collect them as (K, R) arrays
+    #   alpha x_k + beta x_{k+1} <= h,  normalised by the bound magnitude,
+    # drop those redundant within the interval's own polygon (see _redundant), then emit.
+    cand: dict[str, list] = {"alpha": [], "beta": [], "h": [], "kind": [], "joint": [], "point": [], "s": [], "side": []}
+
+    def put(alpha, beta, h, kind, joint, point, sval, side) -> None:
+        for key, v in (("alpha", alpha), ("beta", beta), ("h", h), ("kind", np.full(alpha.shape, kind)),
+                       ("joint", joint), ("point", point), ("s", sval), ("side", np.full(alpha.shape, side))):
+            cand[key].append(np.broadcast_to(v, alpha.shape))
+
+    checks = [(0.0, pd, kk), (1.0, pd, kk + 1)]
+    if pd_mid is not None:
+        checks.append((0.5, pd_mid, kk))
+    if vel_points is not None and vel_points.k.size:
+        # velocity inside intervals: (1 - u) x_k + u x_{k+1} <= bmax(s_u) / B
+        vp = vel_points
+        with np.errstate(divide="ignore"):
+            w = np.where(np.isfinite(vp.bmax) & (vp.bmax > 0), B / vp.bmax, 0.0)
+        nr = vp.n_regular
+        if nr:  # regular points: pruned with the other rows of their interval
+            f = nr // K
+            wr, ur = w[:nr].reshape(K, f), vp.u[:nr].reshape(K, f)
+            put((1.0 - ur) * wr, ur * wr, np.ones((K, f)), KIND_VELOCITY, vp.joint[:nr].reshape(K, f),
+                vp.k[:nr].reshape(K, f), vp.s[:nr].reshape(K, f), 1)
+        irr = np.flatnonzero(w[nr:] > 0) + nr  # joint extrema: few rows, kept as they are
+        one = np.ones(irr.size, dtype=np.int64)
+        rows.add(vp.k[irr], (1.0 - vp.u[irr]) * w[irr], vp.u[irr] * w[irr], np.ones(irr.size),
+                 KIND_VELOCITY, vp.joint[irr], vp.k[irr], vp.s[irr], one)
+
+    B2ds = B / (2.0 * ds)
+    jj = np.arange(n)[None, :]
+    for u, src, p in checks:
+        blocks = []
+        if limits.acceleration is not None:
+            blocks.append((KIND_ACCELERATION, src.dq, src.ddq, None, limits.acceleration))
+        if limits.torque is not None and src.m is not None:
+            blocks.append((KIND_TORQUE, src.m, src.c, src.g, limits.torque))
+        elif limits.torque is not None and src is pd:
+            raise ValueError("torque limits need inverse_dynamics")
+        for kind, lin_a, lin_b, off, lim in blocks:
+            # value = lin_a (x_{k+1} - x_k) B / (2 ds) + lin_b B ((1 - u) x_k + u x_{k+1}) + off
+            la = lin_a[p] * B2ds[:, None]
+            lb = lin_b[p] * B
+            ck = -la + (1.0 - u) * lb
+            ck1 = la + u * lb
+            offv = 0.0 if off is None else off[p]
+            lo, hi = lim[0][None, :], lim[1][None, :]
+            sc = 1.0 / np.maximum(np.abs(lo), np.abs(hi))
+            pt, sv = p[:, None], src.s[p][:, None]
+            put(ck * sc, ck1 * sc, (hi - offv) * sc, kind, jj, pt, sv, 1)
+            put(-ck * sc, -ck1 * sc, (offv - lo) * sc, kind, jj, pt, sv, -1)
+    n_candidates = 0
+    if cand["alpha"]:
+        C = {key: np.concatenate(v, axis=1) for key, v in cand.items()}
+        n_candidates = C["alpha"].size
+        xmax = np.where(np.isfinite(bmax), bmax / B, np.inf)
+        keep = ~_redundant(C["alpha"], C["beta"], C["h"], xmax[:-1], xmax[1:]) if prune else np.ones(C["alpha"].shape, bool)
+        kidx = np.broadcast_to(kk[:, None], keep.shape)[keep]
+        rows.add(kidx, C["alpha"][keep], C["beta"][keep], C["h"][keep], C["kind"][keep],
+                 C["joint"][keep], C["point"][keep], C["s"][keep], C["side"][keep])
+    n_nonneg = rows.r - n_zero
+    r = rows.r
+
+    soc_rows, soc_cols, soc_vals, soc_h = [], [], [], []
+    # SOC(3) per interior grid point: [x_b + 1, 2 x_c, x_b - 1]
+    base = r + 3 * (k1 - 1)
+    soc_rows += [base, base + 1, base + 2]
+    soc_cols += [iB + k1, iC + k1, iB + k1]
+    soc_vals += [-np.ones(K - 1), -2.0 * np.ones(K - 1), -np.ones(K - 1)]
+    hb = np.zeros(3 * (K - 1))
+    hb[0::3], hb[2::3] = 1.0, -1.0
+    soc_h.append(hb)
+    r += 3 * (K - 1)
+
+    # SOC per interval: [x_ck + x_ck1 + x_dk, 2, energy..., x_ck + x_ck1 - x_dk]
+    energy = gamma > 0
+    if energy and pd.m is None:
+        raise ValueError("gamma > 0 needs inverse_dynamics (the energy term uses torques)")
+    dim = 3 + (2 * n if energy else 0)
+    base = r + dim * kk
+    last = base + dim - 1
+    soc_rows += [base, base, base, last, last, last]
+    soc_cols += [iC + kk, iC + kk + 1, iD + kk, iC + kk, iC + kk + 1, iD + kk]
+    soc_vals += [-np.ones(K)] * 5 + [np.ones(K)]
+    hs = np.zeros(dim * K)
+    hs[1::dim] = 2.0
+    if energy:
+        tscale = limits.torque_scale()
+        w = 2.0 * np.sqrt(gamma / 2.0) / (np.ones(n) if tscale is None else tscale)
+        for end in (0, 1):
+            p = kk + end
+            la = pd.m[p] * B2ds[:, None]
+            lb = pd.c[p] * B
+            ck, ck1 = (lb - la, la) if end == 0 else (-la, lb + la)
+            for i in range(n):
+                rr = base + 2 + end * n + i
+                # element = w tau = w (ck x_k + ck1 x_{k+1} + g)  ->  A = -w ck, h = w g
+                soc_rows += [rr, rr]
+                soc_cols += [iB + kk, iB + kk + 1]
+                soc_vals += [-w[i] * ck[:, i], -w[i] * ck1[:, i]]
+                hs[rr - r] = w[i] * pd.g[p, i]
+    soc_h.append(hs)
+    r += dim * K
+
+    A = sp.csc_matrix(
+        (
+            np.concatenate(z_vals + rows.vals + soc_vals),
+            (np.concatenate(z_rows + rows.rows + soc_rows), np.concatenate(z_cols + [iB + c for c in rows.cols] + soc_cols)),
+        ),
+        shape=(r, nv),
+    )
+    qvec = np.zeros(nv)
+    qvec[iD:] = 2.0 * ds
+    cones = [clarabel.ZeroConeT(n_zero), clarabel.NonnegativeConeT(n_nonneg)]
+    cones += [clarabel.SecondOrderConeT(3)] * (K - 1) + [clarabel.SecondOrderConeT(dim)] * K
+    meta = {key: np.concatenate(v) for key, v in rows.meta.items()}
+    return Socp(
+        P=sp.csc_matrix((nv, nv)),
+        q=qvec,
+        A=A,
+        h=np.concatenate([z_h] + rows.h + soc_h),
+        cones=cones,
+        n_zero=n_zero,
+        n_nonneg=n_nonneg,
+        K=K,
+        B=B,
+        rows_kind=meta["kind"],
+        rows_joint=meta["joint"],
+        rows_point=meta["point"],
+        rows_s=meta["s"],
+        rows_side=meta["side"],
+        bmax=bmax,
+        build_time=time.perf_counter() - t0,
+        n_candidates=n_candidates,
+    )
+
+
+def _settings(**overrides) -> "clarabel.DefaultSettings":
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    for k, v in overrides.items():
+        setattr(st, k, v)
+    return st
+
+
+def solve_socp(prob: Socp, **settings) -> SolveResult:
+    """Solve with Clarabel; `settings` override clarabel.DefaultSettings fields."""
+    solver = clarabel.DefaultSolver(prob.P, prob.q, prob.A, prob.h, prob.cones, _settings(**settings))
+    sol = solver.solve()
+    x = np.asarray(sol.x, dtype=float)
+    K = prob.K
+    b = x[: K + 1] * prob.B
+    status = str(sol.status)
+    return SolveResult(
+        status=status,
+        b=b,
+        objective=float(sol.obj_val) / np.sqrt(prob.B),
+        solve_time=float(sol.solve_time),
+        iterations=int(sol.iterations),
+        x=x,
+    )
+
+
+def max_boundary_speed(prob: Socp, which: int) -> tuple[str, float, NDArray[np.float64]]:
+    """LP: the largest s'^2 at the start (which=0) or end (which=1) that the linear limits allow,
+    the other boundary speed kept. Returns (status, max s'^2, s'^2 profile (K+1,))."""
+    K = prob.K
+    idx = 0 if which == 0 else K
+    m = prob.n_zero + prob.n_nonneg
+    other = 1 - which  # zero row fixing the other end's x_b
+    A_lin = prob.A[prob.n_zero : m, : K + 1]
+    h_lin = prob.h[prob.n_zero : m]
+    extra_A = [[-1.0]]
+    extra_h = [0.0]
+    if np.isfinite(prob.bmax[idx]):
+        extra_A.append([1.0])
+        extra_h.append(prob.bmax[idx] / prob.B)
+    E = sp.csc_matrix((np.ravel(extra_A), (np.arange(len(extra_h)), np.full(len(extra_h), idx))), shape=(len(extra_h), K + 1))
+    A = sp.vstack([prob.A[[other], : K + 1], A_lin, E], format="csc")
+    h = np.concatenate([prob.h[[other]], h_lin, extra_h])
+    qv = np.zeros(K + 1)
+    qv[idx] = -1.0
+    cones = [clarabel.ZeroConeT(1), clarabel.NonnegativeConeT(prob.n_nonneg + len(extra_h))]
+    solver = clarabel.DefaultSolver(sp.csc_matrix((K + 1, K + 1)), qv, A, h, cones, _settings())
+    sol = solver.solve()
+    x = np.asarray(sol.x, dtype=float) * prob.B
+    return str(sol.status), float(x[idx]), x
