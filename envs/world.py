@@ -11,6 +11,8 @@ world is built, because PyBullet never reports contacts between the fixed base a
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +25,10 @@ from scenes import Scene, SceneObject, load as load_scene
 DEFAULT_RESOLUTION = 0.01
 
 GRAVITY = 9.81
+
+#: ``set_scene`` resets the simulation once this many obstacle shapes were created since the last
+#: reset (PyBullet never frees the shapes of removed bodies; about 4 kB each, so at most ~10 MB).
+_REBUILD_AFTER_SHAPES = 2000
 
 
 @dataclass(frozen=True)
@@ -59,13 +65,49 @@ class World:
         self._upper = self.robot.upper.tolist()
         self.scene: Scene = Scene("empty", ())
         self._body_names: dict[int, str] = {}
+        self._robot_id: int | None = None
+        self._shapes_since_rebuild = 0
+        self._rebuilds = 0  # simulation resets with a robot reload (see set_scene)
         self.set_scene(scene if scene is not None else Scene("empty", ()))
 
     # ------------------------------------------------------------------ building
     def set_scene(self, scene: Scene | str) -> None:
-        """Replace the cell. The simulation is reset and rebuilt, so no collision shapes leak
-        (PyBullet's ``removeBody`` keeps them, bullet3 #3319)."""
+        """Replace the cell; the robot is back at q = 0 with its motors off, as after construction.
+
+        The robot is loaded once and kept: only the obstacle bodies are removed and re-created (about
+        0.25 ms per body instead of about 15 ms for a reset and URDF reload). PyBullet's ``removeBody``
+        keeps the bodies' collision and visual shapes (bullet3 #3319, about 4 kB each), so once
+        ``_REBUILD_AFTER_SHAPES`` shapes have been created since the last rebuild the simulation is reset
+        and rebuilt from scratch, which frees them: memory stays bounded however many scenes are set."""
         scene = load_scene(scene) if isinstance(scene, str) else scene
+        cid = self._cid
+        needed = sum(len(obj.mesh.parts) if obj.type == "mesh" else 1 for obj in scene.objects)
+        if self._robot_id is None or self._shapes_since_rebuild + needed > _REBUILD_AFTER_SHAPES:
+            self._rebuild()
+        else:
+            for body in self._body_names:
+                p.removeBody(body, physicsClientId=cid)
+            # Back to the state a fresh load gives: q = 0, at rest, motors off, same parameters.
+            p.resetJointStatesMultiDof(
+                self._robot_id, self._joints, [[0.0]] * self._n, targetVelocities=[[0.0]] * self._n,
+                physicsClientId=cid,
+            )
+            self._motors_off()
+            p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
+            p.setPhysicsEngineParameter(contactBreakingThreshold=max(self.margin, 0.0) + 1e-3, physicsClientId=cid)
+        self._body_names = {}
+        self._floor_ids: set[int] = set()
+        for obj in scene.objects:
+            for body in _make_bodies(obj, cid):
+                self._body_names[body] = obj.name
+                if obj.role == "floor":
+                    self._floor_ids.add(body)
+        self._shapes_since_rebuild += needed
+        self.scene = scene
+        self._check_base_clear()
+
+    def _rebuild(self) -> None:
+        """Reset the simulation (freeing every shape) and load the robot again."""
         cid = self._cid
         p.resetSimulation(physicsClientId=cid)
         p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
@@ -81,17 +123,14 @@ class World:
         # setCollisionFilterPair does not act on self-collision pairs: filter them when reading contacts.
         self._allowed_pairs = {(index[a], index[b]) for a, b in self.robot.allowed_collisions}
         self._allowed_pairs |= {(j, i) for i, j in self._allowed_pairs}
-        for j in self._joints:  # no motors: joints are set kinematically or by torque
-            p.setJointMotorControl2(self._robot_id, j, p.VELOCITY_CONTROL, force=0, physicsClientId=cid)
+        self._motors_off()
         self._body_names = {}
-        self._floor_ids: set[int] = set()
-        for obj in scene.objects:
-            for body in _make_bodies(obj, cid):
-                self._body_names[body] = obj.name
-                if obj.role == "floor":
-                    self._floor_ids.add(body)
-        self.scene = scene
-        self._check_base_clear()
+        self._shapes_since_rebuild = 0
+        self._rebuilds += 1
+
+    def _motors_off(self) -> None:
+        for j in self._joints:  # no motors: joints are set kinematically or by torque
+            p.setJointMotorControl2(self._robot_id, j, p.VELOCITY_CONTROL, force=0, physicsClientId=self._cid)
 
     def _check_base_clear(self) -> None:
         cid = self._cid
@@ -293,17 +332,24 @@ def _make_bodies(obj: SceneObject, cid: int) -> list[int]:
             p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid),
             p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=rgba, physicsClientId=cid),
         ))
-    elif obj.type == "cylinder":
-        r, h = obj.size
-        shapes.append((
-            p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=h, physicsClientId=cid),
-            p.createVisualShape(p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=rgba, physicsClientId=cid),
-        ))
-    elif obj.type == "sphere":
-        shapes.append((
-            p.createCollisionShape(p.GEOM_SPHERE, radius=obj.size[0], physicsClientId=cid),
-            p.createVisualShape(p.GEOM_SPHERE, radius=obj.size[0], rgbaColor=rgba, physicsClientId=cid),
-        ))
+    elif obj.type in ("cylinder", "sphere"):
+        # The collision shape is the exact primitive. The picture is a unit mesh file scaled to size:
+        # PyBullet's renderer tessellates a primitive cylinder or sphere through a convex hull when the
+        # body is created (about 0.8 ms, four times a box), and meshes given as vertex arrays are never
+        # freed, not even by resetSimulation (about 13 kB each); a mesh file is neither slow nor leaks.
+        # Same outline as before; the sides are shaded by their true (radial) normals.
+        if obj.type == "cylinder":
+            r, h = obj.size
+            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=h, physicsClientId=cid)
+            scale = [r, r, h]
+        else:
+            r = obj.size[0]
+            col = p.createCollisionShape(p.GEOM_SPHERE, radius=r, physicsClientId=cid)
+            scale = [r, r, r]
+        vis = p.createVisualShape(
+            p.GEOM_MESH, fileName=_unit_mesh_file(obj.type), meshScale=scale, rgbaColor=rgba, physicsClientId=cid
+        )
+        shapes.append((col, vis))
     else:
         mesh = obj.mesh
         for part in mesh.parts:
@@ -324,3 +370,57 @@ def _make_bodies(obj: SceneObject, cid: int) -> list[int]:
         )
         for col, vis in shapes
     ]
+
+
+def _unit_cylinder(segments: int = 32) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """A closed cylinder of radius 1 and height 1 about z with 32 sides like the renderer's own: vertices
+    (V, 3), normals (V, 3; radial on the side, axial on the caps), triangle indices."""
+    angle = 2 * np.pi * np.arange(segments) / segments
+    ring = np.stack([np.sin(angle), np.cos(angle), np.zeros(segments)], axis=1)
+    lo, hi = ring + [0, 0, -0.5], ring + [0, 0, 0.5]
+    verts = np.concatenate([lo, hi, lo, hi, [[0, 0, -0.5], [0, 0, 0.5]]])
+    down, up = np.tile([0.0, 0.0, -1.0], (segments, 1)), np.tile([0.0, 0.0, 1.0], (segments, 1))
+    normals = np.concatenate([ring, ring, down, up, [[0, 0, -1.0], [0, 0, 1.0]]])
+    n = segments
+    indices: list[int] = []
+    for k in range(n):
+        a, b = k, (k + 1) % n
+        indices += [a, n + b, b, a, n + a, n + b]  # side
+        indices += [4 * n, 2 * n + a, 2 * n + b, 4 * n + 1, 3 * n + b, 3 * n + a]  # caps
+    return verts, normals, indices
+
+
+def _unit_sphere(rings: int = 12, segments: int = 24) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """A unit sphere (latitude-longitude grid): vertices (V, 3), normals (V, 3), triangle indices."""
+    theta = np.pi * np.arange(rings + 1) / rings
+    phi = 2 * np.pi * np.arange(segments + 1) / segments
+    t, f = np.meshgrid(theta, phi, indexing="ij")
+    verts = np.stack([np.sin(t) * np.cos(f), np.sin(t) * np.sin(f), np.cos(t)], axis=-1).reshape(-1, 3)
+    indices: list[int] = []
+    for i in range(rings):
+        for k in range(segments):
+            a, b = i * (segments + 1) + k, (i + 1) * (segments + 1) + k
+            indices += [a, b, a + 1, a + 1, b, b + 1]
+    return verts, verts.copy(), indices
+
+
+_UNIT_MESH_FILES: dict[str, str] = {}
+
+
+def _unit_mesh_file(kind: str) -> str:
+    """Path of a Wavefront OBJ file of the unit cylinder or sphere, written once per process."""
+    path = _UNIT_MESH_FILES.get(kind)
+    if path is None or not os.path.exists(path):
+        verts, normals, indices = _unit_cylinder() if kind == "cylinder" else _unit_sphere()
+        folder = tempfile.mkdtemp(prefix="cellplan-meshes-")
+        path = os.path.join(folder, f"unit_{kind}.obj")
+        lines = [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in verts]
+        lines += [f"vn {x:.9f} {y:.9f} {z:.9f}" for x, y, z in normals]
+        lines += [
+            f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}"
+            for a, b, c in zip(indices[0::3], indices[1::3], indices[2::3])
+        ]
+        with open(path, "w") as fh:
+            fh.write("\n".join(lines) + "\n")
+        _UNIT_MESH_FILES[kind] = path
+    return path
