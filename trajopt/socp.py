@@ -53,39 +53,64 @@ def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) 
 @dataclass(frozen=True)
 class VelocityPoints:
     """Velocity checks inside intervals: on interval k[j] at fraction u[j] (s = s[j]), s'^2 must
-    stay below bmax[j] (1/s^2; inf: unbounded), set by joint joint[j] (0-based). All (M,) arrays."""
+    stay below bmax[j] (1/s^2), set by joint joint[j] (0-based). All (M,) arrays."""
 
     k: NDArray[np.int64]
     u: NDArray[np.float64]
     s: NDArray[np.float64]
     bmax: NDArray[np.float64]
     joint: NDArray[np.int64]
-    n_regular: int = 0  # the first n_regular entries are len(fractions) points on each interval, in order
 
 
 def velocity_points(
-    path, s: NDArray[np.float64], vel: Optional[NDArray[np.float64]], fractions: tuple[float, ...] = (0.25, 0.5, 0.75)
+    path, s: NDArray[np.float64], vel: Optional[NDArray[np.float64]], rtol: float = 1e-3
 ) -> VelocityPoints:
-    """Where to check velocity inside the intervals of grid `s` (K+1,): at `fractions` of every
-    interval, and at every interior extremum of a joint's q'_i(s) (a zero of q''_i between the
-    interval's ends, by linear interpolation, exact when the interval lies in one spline piece).
-    s'^2 is linear in s on an interval while the velocity bound v^2 / q'(s)^2 is curved (mostly
-    convex), so checking the ends only lets s' overshoot in between; each check point cuts it."""
+    """Where to check velocity inside the intervals of grid `s` (K+1,).
+
+    s'^2 is linear in s on an interval while the velocity bound bmax(s) = min_i v_i^2 / q'_i(s)^2
+    is curved (mostly convex), so a profile meeting it at the interval ends can overshoot in
+    between. Candidates: the midpoint, the quarter points, and each interior extremum of a
+    joint's q'_i(s) (a zero of q''_i between the ends, by linear interpolation; exact when the
+    interval lies in one spline piece). A candidate is kept where the chord of bmax between its
+    neighbouring check points exceeds bmax there by more than `rtol` (relative), i.e. where a
+    profile at the limit at the checked points would overshoot by more than that; extrema are
+    always kept. Returns a :class:`VelocityPoints`.
+    """
     e = np.zeros(0, dtype=np.int64)
     if vel is None:
         return VelocityPoints(e, np.zeros(0), np.zeros(0), np.zeros(0), e)
     K = len(s) - 1
     ds = np.diff(s)
+    kk = np.arange(K)
+    u = np.array([0.25, 0.5, 0.75])
+    sv = s[:-1, None] + u[None, :] * ds[:, None]  # (K, 3)
+    bq, jq = velocity_bound(path.dq(sv.ravel()), vel)
+    bq, jq = bq.reshape(K, 3), jq.reshape(K, 3)
+    be, _ = velocity_bound(path.dq(s), vel)
+    b0, b1 = be[:-1], be[1:]
+    over = 1.0 + rtol
+    with np.errstate(invalid="ignore"):
+        keep_m = np.isfinite(bq[:, 1]) & ~(0.5 * (b0 + b1) <= over * bq[:, 1])
+        left = np.where(keep_m, 0.5 * (b0 + bq[:, 1]), 0.75 * b0 + 0.25 * b1)
+        right = np.where(keep_m, 0.5 * (bq[:, 1] + b1), 0.25 * b0 + 0.75 * b1)
+        keep_1 = np.isfinite(bq[:, 0]) & ~(left <= over * bq[:, 0])
+        keep_3 = np.isfinite(bq[:, 2]) & ~(right <= over * bq[:, 2])
+    keep = np.column_stack([keep_1, keep_m, keep_3])
+    ki, ci = np.nonzero(keep)
     dd = path.ddq(s)
     k_pk, j_pk = np.nonzero(dd[:-1] * dd[1:] < 0)
     d0, d1 = dd[k_pk, j_pk], dd[k_pk + 1, j_pk]
     u_pk = np.clip(d0 / (d0 - d1), 0.0, 1.0)
-    fr = np.asarray(fractions, dtype=float)
-    k = np.concatenate([np.repeat(np.arange(K), fr.size), k_pk])
-    u = np.concatenate([np.tile(fr, K), u_pk])
-    sv = s[k] + u * ds[k]
-    bm, jm = velocity_bound(path.dq(sv), vel)
-    return VelocityPoints(k, u, sv, bm, jm, n_regular=K * fr.size)
+    s_pk = s[k_pk] + u_pk * ds[k_pk]
+    b_pk, j_pk2 = velocity_bound(path.dq(s_pk), vel)
+    fin = np.isfinite(b_pk) & (b_pk > 0)
+    return VelocityPoints(
+        k=np.concatenate([kk[ki], k_pk[fin]]),
+        u=np.concatenate([u[ci], u_pk[fin]]),
+        s=np.concatenate([sv[ki, ci], s_pk[fin]]),
+        bmax=np.concatenate([bq[ki, ci], b_pk[fin]]),
+        joint=np.concatenate([jq[ki, ci], j_pk2[fin]]),
+    )
 
 
 @dataclass
@@ -286,8 +311,7 @@ def build_socp(
     k1 = np.arange(1, K)  # interior grid points
 
     rows = _Rows(n_zero)
-    # x_b >= 0:  s = x_b  ->  A = -1, h = 0
-    rows.add(k1, -np.ones(K - 1), None, np.zeros(K - 1), KIND_B_NONNEG, np.full(K - 1, -1), k1, s[k1], -np.ones(K - 1, dtype=np.int64))
+    # (x_b >= 0 needs no rows: the cone x_c^2 <= x_b below implies it)
     # velocity at grid points: x_b,k <= bmax_k / B (normalised), only where bounded
     fin = k1[np.isfinite(bmax[k1])]
     rows.add(fin, B / bmax[fin], None, np.ones(fin.size), KIND_VELOCITY, vj[fin], fin, s[fin], np.ones(fin.size, dtype=np.int64))
@@ -306,20 +330,11 @@ def build_socp(
     if pd_mid is not None:
         checks.append((0.5, pd_mid, kk))
     if vel_points is not None and vel_points.k.size:
-        # velocity inside intervals: (1 - u) x_k + u x_{k+1} <= bmax(s_u) / B
+        # velocity inside intervals: (1 - u) x_k + u x_{k+1} <= bmax(s_u) / B (not pruned)
         vp = vel_points
-        with np.errstate(divide="ignore"):
-            w = np.where(np.isfinite(vp.bmax) & (vp.bmax > 0), B / vp.bmax, 0.0)
-        nr = vp.n_regular
-        if nr:  # regular points: pruned with the other rows of their interval
-            f = nr // K
-            wr, ur = w[:nr].reshape(K, f), vp.u[:nr].reshape(K, f)
-            put((1.0 - ur) * wr, ur * wr, np.ones((K, f)), KIND_VELOCITY, vp.joint[:nr].reshape(K, f),
-                vp.k[:nr].reshape(K, f), vp.s[:nr].reshape(K, f), 1)
-        irr = np.flatnonzero(w[nr:] > 0) + nr  # joint extrema: few rows, kept as they are
-        one = np.ones(irr.size, dtype=np.int64)
-        rows.add(vp.k[irr], (1.0 - vp.u[irr]) * w[irr], vp.u[irr] * w[irr], np.ones(irr.size),
-                 KIND_VELOCITY, vp.joint[irr], vp.k[irr], vp.s[irr], one)
+        w = B / vp.bmax
+        one = np.ones(vp.k.size, dtype=np.int64)
+        rows.add(vp.k, (1.0 - vp.u) * w, vp.u * w, np.ones(vp.k.size), KIND_VELOCITY, vp.joint, vp.k, vp.s, one)
 
     B2ds = B / (2.0 * ds)
     jj = np.arange(n)[None, :]
@@ -429,28 +444,43 @@ def build_socp(
     )
 
 
+# Clarabel defaults except iterative refinement, off: on these well-scaled problems it costs a
+# third of the solve time and changes the optimum by ~1e-13; solve_socp re-solves with the
+# defaults if the fast settings do not reach "Solved".
+FAST_SETTINGS = {"iterative_refinement_enable": False}
+
+
 def _settings(**overrides) -> "clarabel.DefaultSettings":
     st = clarabel.DefaultSettings()
     st.verbose = False
     for k, v in overrides.items():
+        if not hasattr(st, k):
+            raise ValueError(f"unknown Clarabel setting {k!r}")
         setattr(st, k, v)
     return st
 
 
 def solve_socp(prob: Socp, **settings) -> SolveResult:
-    """Solve with Clarabel; `settings` override clarabel.DefaultSettings fields."""
-    solver = clarabel.DefaultSolver(prob.P, prob.q, prob.A, prob.h, prob.cones, _settings(**settings))
-    sol = solver.solve()
+    """Solve with Clarabel. `settings` override clarabel.DefaultSettings fields; without any,
+    FAST_SETTINGS are tried first and the Clarabel defaults used if they do not reach Solved
+    (solve_time and iterations then add up both runs)."""
+    tries = [settings] if settings else [FAST_SETTINGS, {}]
+    total_t, total_it = 0.0, 0
+    for kw in tries:
+        solver = clarabel.DefaultSolver(prob.P, prob.q, prob.A, prob.h, prob.cones, _settings(**kw))
+        sol = solver.solve()
+        total_t += float(sol.solve_time)
+        total_it += int(sol.iterations)
+        status = str(sol.status)
+        if status == "Solved":
+            break
     x = np.asarray(sol.x, dtype=float)
-    K = prob.K
-    b = x[: K + 1] * prob.B
-    status = str(sol.status)
     return SolveResult(
         status=status,
-        b=b,
+        b=x[: prob.K + 1] * prob.B,
         objective=float(sol.obj_val) / np.sqrt(prob.B),
-        solve_time=float(sol.solve_time),
-        iterations=int(sol.iterations),
+        solve_time=total_t,
+        iterations=total_it,
         x=x,
     )
 
@@ -464,12 +494,11 @@ def max_boundary_speed(prob: Socp, which: int) -> tuple[str, float, NDArray[np.f
     other = 1 - which  # zero row fixing the other end's x_b
     A_lin = prob.A[prob.n_zero : m, : K + 1]
     h_lin = prob.h[prob.n_zero : m]
-    extra_A = [[-1.0]]
-    extra_h = [0.0]
+    # x_b >= 0 everywhere (in the SOCP the cones imply it) and the velocity bound at idx
+    Er, Ec, Ev, extra_h = list(range(K + 1)), list(range(K + 1)), [-1.0] * (K + 1), [0.0] * (K + 1)
     if np.isfinite(prob.bmax[idx]):
-        extra_A.append([1.0])
-        extra_h.append(prob.bmax[idx] / prob.B)
-    E = sp.csc_matrix((np.ravel(extra_A), (np.arange(len(extra_h)), np.full(len(extra_h), idx))), shape=(len(extra_h), K + 1))
+        Er.append(K + 1); Ec.append(idx); Ev.append(1.0); extra_h.append(prob.bmax[idx] / prob.B)
+    E = sp.csc_matrix((Ev, (Er, Ec)), shape=(len(extra_h), K + 1))
     A = sp.vstack([prob.A[[other], : K + 1], A_lin, E], format="csc")
     h = np.concatenate([prob.h[[other]], h_lin, extra_h])
     qv = np.zeros(K + 1)
