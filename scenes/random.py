@@ -166,7 +166,7 @@ def _family_shelf(rng: np.random.Generator) -> list[SceneObject]:
     def make(rng: np.random.Generator) -> list[SceneObject]:
         yaw = rng.uniform(-math.radians(45), math.radians(45))
         depth, width, height = rng.uniform(0.25, 0.40), rng.uniform(0.6, 1.2), rng.uniform(1.0, 1.8)
-        near = rng.uniform(0.45, 0.65)
+        near = rng.uniform(0.63, 0.80)  # just clear of the stretched arm: the wrist reaches in
         t = 0.02
         out = []
         back_x, back_y = _yawed(near + depth - t / 2, 0.0, yaw)

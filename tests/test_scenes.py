@@ -142,3 +142,8 @@ def test_random_scene_rejects_bad_arguments():
         scenes.random_scene("table", -1)
     with pytest.raises(ValueError, match="non-negative integer"):
         scenes.random_scene("table", math.nan)
+
+
+@pytest.mark.parametrize("family", ["table", "conveyor", "shelf", "pillars"])
+def test_random_scenes_are_never_just_a_floor(family):
+    assert min(len(scenes.random_scene(family, seed)) for seed in range(200)) > 2

@@ -1,0 +1,298 @@
+"""Datasets of solved planning problems in random scenes, for training learned samplers.
+
+Layout of a dataset folder::
+
+    dataset.json            what was asked (family, seed, problem count, planner and its budget,
+                            grid, robot), the scene-seed range of the training split, and, once
+                            complete, the SHA-256 of the problem files ("hash")
+    problems/p000123.npz    one problem: scene_seed (int), start, goal (6,) rad, found (bool: a blocked
+                            query exists in the scene), solved, exact (bool), path (N, 6) rad (the
+                            simplified, interpolated solution; (0, 6) when unsolved), planning_time
+                            (s), checks (int), occupancy (grid cells, uint8 0/1)
+
+Generation is resumable (problem files that exist are kept; each is written atomically) and runs in
+worker processes on one machine, or on a Ray cluster (``ray_address``): workers return arrays and the
+driver writes the files, so cluster nodes need no shared disk.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+from tqdm import tqdm
+
+import scenes
+from envs import Robot, World
+from learning.encoding import DEFAULT_GRID, GridSpec, occupancy
+from learning.problems import LABEL_PLANNER, LABEL_TIME, make_problem, scene_seed
+
+FORMAT = "cellplan-dataset/1"
+
+
+class DatasetError(ValueError):
+    """A dataset folder is missing, corrupt, or was made with other settings."""
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """What a dataset holds. ``problems`` problems of the training split, scene seeds
+    ``scene_seed(seed, 'train', 0..problems-1)``; each labelled by ``planner`` within ``time_limit`` s."""
+
+    family: str
+    problems: int
+    seed: int = 0
+    planner: str = LABEL_PLANNER
+    time_limit: float = LABEL_TIME
+    robot: str = "irb140"
+    grid: dict = field(default_factory=DEFAULT_GRID.to_dict)
+
+    def __post_init__(self) -> None:
+        if self.family not in scenes.families():
+            raise ValueError(f"unknown scene family {self.family!r}; families: {', '.join(scenes.families())}")
+        if not (isinstance(self.problems, int) and self.problems >= 1):
+            raise ValueError(f"problems must be a positive integer, got {self.problems!r}")
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not self.time_limit > 0:
+            raise ValueError(f"time_limit must be positive, got {self.time_limit!r}")
+
+    @property
+    def train_seeds(self) -> tuple[int, int]:
+        """Half-open range of the training split's scene seeds."""
+        return scene_seed(self.seed, "train", 0), scene_seed(self.seed, "train", self.problems)
+
+
+def _atomic_save(target: Path, arrays: dict) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".tmp.npz")
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _atomic_json(path: Path, data: dict) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.json")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(data, fh, indent=2)
+    os.replace(tmp, path)
+
+
+# ---------------------------------------------------------------------- labelling (runs in workers)
+_WORKER: dict = {}
+
+
+def _worker_world(robot_name: str) -> World:
+    world = _WORKER.get(robot_name)
+    if world is None:
+        world = _WORKER[robot_name] = World(Robot.load(robot_name))
+    return world
+
+
+def label(config: dict, indices: list[int]) -> list[dict]:
+    """Make and solve problems ``indices`` of the training split; returns one record per index."""
+    from planners import plan  # planners needs OMPL; imported in the worker
+
+    cfg = DatasetConfig(**config)
+    grid = GridSpec(**{k: tuple(v) for k, v in cfg.grid.items()})
+    world = _worker_world(cfg.robot)
+    records = []
+    for index in indices:
+        seed = scene_seed(cfg.seed, "train", index)
+        problem = make_problem(cfg.family, seed, world)
+        record = {
+            "index": index, "scene_seed": seed, "found": problem is not None, "solved": False, "exact": False,
+            "start": np.full(6, np.nan), "goal": np.full(6, np.nan), "path": np.zeros((0, 6)),
+            "planning_time": 0.0, "checks": 0,
+            "occupancy": occupancy(world.scene, grid).astype(np.uint8),
+        }
+        if problem is not None:
+            result = plan(world, problem.start, problem.goal, planner=cfg.planner, time_limit=cfg.time_limit, seed=seed)
+            record.update(
+                start=problem.start, goal=problem.goal, solved=bool(result.solved and result.exact),
+                exact=bool(result.exact), planning_time=float(result.planning_time), checks=int(result.checks),
+                path=np.asarray(result.path) if result.solved and result.exact else np.zeros((0, 6)),
+            )
+        records.append(record)
+    return records
+
+
+def _label_in_process(args: tuple[dict, list[int]]) -> list[dict]:
+    return label(*args)
+
+
+# ---------------------------------------------------------------------- the driver
+def make_dataset(
+    out: str | os.PathLike,
+    config: DatasetConfig,
+    workers: int | None = None,
+    ray_address: str | None = None,
+    chunk: int = 4,
+    progress: bool = True,
+) -> Path:
+    """Generate (or resume) the dataset in folder ``out``. ``workers`` processes on this machine
+    (default: the number of cores), or the Ray cluster at ``ray_address`` ("local" starts a local
+    Ray). Returns the folder. Raises ``DatasetError`` when ``out`` holds a dataset of other settings."""
+    out = Path(out)
+    (out / "problems").mkdir(parents=True, exist_ok=True)
+    manifest_path = out / "dataset.json"
+    wanted = {"format": FORMAT, "config": asdict(config), "train_scene_seeds": list(config.train_seeds)}
+    if manifest_path.exists():
+        have = _read_manifest(out)
+        if {k: have.get(k) for k in wanted} != wanted:
+            raise DatasetError(
+                f"{out}: holds a dataset made with other settings ({have.get('config')}); use another folder"
+            )
+    _atomic_json(manifest_path, {**wanted, "complete": False})
+    todo = [i for i in range(config.problems) if not (out / "problems" / f"p{i:06d}.npz").exists()]
+    chunks = [todo[k : k + chunk] for k in range(0, len(todo), chunk)]
+    started = time.perf_counter()
+    bar = tqdm(total=config.problems, initial=config.problems - len(todo), desc=f"dataset {config.family}",
+               unit="problem", disable=not progress)
+    for records in _run(asdict(config), chunks, workers, ray_address):
+        for record in records:
+            _atomic_save(out / "problems" / f"p{record['index']:06d}.npz", record)
+        bar.update(len(records))
+    bar.close()
+    digest = dataset_hash(out)
+    solved = sum(1 for r in iter_problems(out) if r["solved"])
+    _atomic_json(manifest_path, {
+        **wanted, "complete": True, "hash": digest, "solved": solved,
+        "seconds": time.perf_counter() - started,
+    })
+    return out
+
+
+def _run(config: dict, chunks: list[list[int]], workers: int | None, ray_address: str | None) -> Iterator[list[dict]]:
+    if not chunks:
+        return
+    if ray_address is not None:
+        yield from _run_ray(config, chunks, ray_address)
+        return
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        for indices in chunks:
+            yield label(config, indices)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        yield from pool.map(_label_in_process, [(config, c) for c in chunks])
+
+
+def _run_ray(config: dict, chunks: list[list[int]], address: str) -> Iterator[list[dict]]:
+    try:
+        import ray
+    except ImportError:
+        raise DatasetError("--ray needs Ray: pip install 'cellplan[ray]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        ray.init(address=None if address == "local" else address, include_dashboard=False,
+                 log_to_driver=False, configure_logging=False)
+    try:
+        task = ray.remote(label)
+        pending = [task.remote(config, c) for c in chunks]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+# ---------------------------------------------------------------------- reading
+def _read_manifest(folder: Path) -> dict:
+    path = folder / "dataset.json"
+    if not path.is_file():
+        raise DatasetError(f"{folder}: not a dataset (no dataset.json)")
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: corrupt ({exc})") from None
+    if data.get("format") != FORMAT:
+        raise DatasetError(f"{path}: format {data.get('format')!r}, expected {FORMAT!r}")
+    return data
+
+
+def iter_problems(folder: str | os.PathLike) -> Iterable[dict]:
+    """The problem records of a dataset folder, in index order."""
+    for path in sorted((Path(folder) / "problems").glob("p*.npz")):
+        try:
+            with np.load(path) as data:
+                yield {k: data[k] for k in data.files}
+        except (OSError, ValueError) as exc:
+            raise DatasetError(f"{path}: corrupt problem file ({exc})") from None
+
+
+def dataset_hash(folder: str | os.PathLike) -> str:
+    """SHA-256 over the problem files' arrays (names, dtypes, shapes and bytes), in index order. Wall
+    clock (``planning_time``) and zip timestamps do not count, so regenerating a problem with the
+    same seeds gives the same hash."""
+    digest = hashlib.sha256()
+    for path in sorted((Path(folder) / "problems").glob("p*.npz")):
+        digest.update(path.name.encode())
+        try:
+            with np.load(path) as data:
+                for key in sorted(k for k in data.files if k != "planning_time"):
+                    value = np.ascontiguousarray(data[key])
+                    digest.update(f"{key}:{value.dtype.str}:{value.shape}".encode())
+                    digest.update(value.tobytes())
+        except (OSError, ValueError) as exc:
+            raise DatasetError(f"{path}: corrupt problem file ({exc})") from None
+    return digest.hexdigest()
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A loaded dataset: per solved problem its start, goal (P, 6) and occupancy (P, G); the training
+    states (M, 6) of all solved paths with ``owner`` (M,) the index of their problem."""
+
+    manifest: dict
+    starts: np.ndarray
+    goals: np.ndarray
+    occupancy: np.ndarray
+    states: np.ndarray
+    owner: np.ndarray
+    scene_seeds: np.ndarray
+
+    @property
+    def hash(self) -> str:
+        """The dataset's SHA-256 (from its manifest)."""
+        return self.manifest["hash"]
+
+
+def load_dataset(folder: str | os.PathLike) -> Dataset:
+    """Load a complete dataset folder (``DatasetError`` if incomplete, corrupt or empty)."""
+    folder = Path(folder)
+    manifest = _read_manifest(folder)
+    if not manifest.get("complete"):
+        raise DatasetError(f"{folder}: dataset is incomplete; run make_dataset again to finish it")
+    if dataset_hash(folder) != manifest["hash"]:
+        raise DatasetError(f"{folder}: problem files do not match the manifest's hash (changed or corrupt)")
+    starts, goals, occ, states, owner, seeds = [], [], [], [], [], []
+    for record in iter_problems(folder):
+        if not bool(record["solved"]):
+            continue
+        k = len(starts)
+        starts.append(record["start"])
+        goals.append(record["goal"])
+        occ.append(record["occupancy"].astype(np.float32))
+        seeds.append(int(record["scene_seed"]))
+        states.append(record["path"])
+        owner.append(np.full(len(record["path"]), k))
+    if not starts:
+        raise DatasetError(f"{folder}: no solved problems to learn from")
+    return Dataset(
+        manifest=manifest, starts=np.array(starts), goals=np.array(goals), occupancy=np.array(occ),
+        states=np.concatenate(states), owner=np.concatenate(owner), scene_seeds=np.array(seeds),
+    )

@@ -1,0 +1,58 @@
+#!/usr/bin/env python
+"""Generate a dataset of solved planning problems in random scenes of one family (resumable).
+
+    python scripts/make_dataset.py --family shelf --problems 200 --seed 0 --out data/shelf
+    python scripts/make_dataset.py ... --ray            # a local Ray
+    python scripts/make_dataset.py ... --ray HOST:6379  # an existing Ray cluster
+
+Each problem: a random scene (scene seeds of the training split, disjoint from compare.py's held-out
+ones), a collision-free start and goal whose straight segment is blocked, solved by RRTConnect within
+2 s (simplified, at least 20 states). See learning/dataset.py for the file format.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _cli import fail  # noqa: E402
+
+from learning.dataset import DatasetConfig, DatasetError, make_dataset  # noqa: E402
+from learning.problems import LABEL_PLANNER, LABEL_TIME  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--family", required=True, help="scene family: table, conveyor, shelf, pillars")
+    parser.add_argument("--problems", type=int, required=True, help="number of problems")
+    parser.add_argument("--seed", type=int, default=0, help="dataset seed (selects the scene-seed range)")
+    parser.add_argument("--out", required=True, help="dataset folder (resumed when it exists)")
+    parser.add_argument("--planner", default=LABEL_PLANNER, help=f"labelling planner (default {LABEL_PLANNER})")
+    parser.add_argument("--time", type=float, default=LABEL_TIME, help=f"budget per problem, s (default {LABEL_TIME})")
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: all cores)")
+    parser.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                        help="run on Ray: a local one, or the cluster at ADDRESS")
+    args = parser.parse_args()
+    try:
+        config = DatasetConfig(family=args.family, problems=args.problems, seed=args.seed,
+                               planner=args.planner, time_limit=args.time)
+        if args.workers is not None and args.workers < 1:
+            raise ValueError("--workers must be at least 1")
+        folder = make_dataset(args.out, config, workers=args.workers, ray_address=args.ray)
+    except (ValueError, DatasetError) as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        fail("interrupted; problems written so far are kept, run the same command to resume")
+    import json
+
+    manifest = json.loads((folder / "dataset.json").read_text())
+    print(f"{folder}: {manifest['solved']} of {config.problems} problems solved by {config.planner} "
+          f"({config.time_limit:g} s each), training scene seeds {manifest['train_scene_seeds']}, "
+          f"hash {manifest['hash'][:12]}, {manifest['seconds']:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

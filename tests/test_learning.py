@@ -1,0 +1,195 @@
+"""Datasets, the scene encoding and the CVAE sampler."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import scenes
+from envs import Robot, World
+from learning.cvae import LearnedSampler, MixedSampler, SamplerFileError, train
+from learning.dataset import DatasetConfig, DatasetError, dataset_hash, load_dataset, make_dataset
+from learning.encoding import DEFAULT_GRID, GridSpec, occupancy
+from learning.problems import BLOCKED_RESOLUTION, make_problem, scene_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_occupancy_marks_objects_and_ignores_the_floor():
+    empty = occupancy(scenes.Scene("floor only", (scenes.floor(),)))
+    assert empty.shape == (DEFAULT_GRID.size,) and empty.sum() == 0
+    pillar = scenes.SceneObject(name="p", type="cylinder", size=(0.1, 1.5), position=(0.6, 0.0, 0.75))
+    grid = occupancy(scenes.Scene("pillar", (scenes.floor(), pillar))).reshape(DEFAULT_GRID.shape)
+    centres = DEFAULT_GRID.centres().reshape(*DEFAULT_GRID.shape, 3)
+    # Every cell whose centre is inside the pillar is occupied; cells far away are not.
+    inside = (np.hypot(centres[..., 0] - 0.6, centres[..., 1]) < 0.1) & (centres[..., 2] < 1.5)
+    assert grid[inside].all()
+    far = np.hypot(centres[..., 0] - 0.6, centres[..., 1]) > 0.5
+    assert not grid[far].any()
+
+
+def test_occupancy_sees_thin_shelf_boards():
+    scene = scenes.random_scene("shelf", 3)
+    occ = occupancy(scene)
+    assert occ.sum() > 0
+    assert occupancy(scene).tolist() == occ.tolist()  # deterministic
+
+
+def test_training_and_evaluation_scene_seeds_are_disjoint():
+    train_seeds = {scene_seed(0, "train", i) for i in range(100_000)}
+    eval_seeds = {scene_seed(0, "eval", i) for i in range(100_000)}
+    assert not train_seeds & eval_seeds
+    assert not train_seeds & {scene_seed(1, "train", i) for i in range(100_000)}
+
+
+def test_problems_are_valid_and_blocked(robot):
+    with World(robot) as world:
+        for seed in range(3):
+            problem = make_problem("pillars", seed, world)
+            if problem is None:
+                continue
+            assert world.is_valid(problem.start) and world.is_valid(problem.goal)
+            assert not world.motion_valid(problem.start, problem.goal, resolution=BLOCKED_RESOLUTION)
+            again = make_problem("pillars", seed, world)
+            np.testing.assert_array_equal(again.start, problem.start)
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("data") / "pillars"
+    make_dataset(folder, DatasetConfig(family="pillars", problems=6, seed=0, time_limit=1.0), workers=1, progress=False)
+    return folder
+
+
+def test_dataset_files_and_split_are_recorded(tiny_dataset):
+    manifest = json.loads((tiny_dataset / "dataset.json").read_text())
+    assert manifest["complete"] and manifest["config"]["family"] == "pillars"
+    assert manifest["train_scene_seeds"] == [scene_seed(0, "train", 0), scene_seed(0, "train", 6)]
+    assert manifest["hash"] == dataset_hash(tiny_dataset)
+    data = load_dataset(tiny_dataset)
+    assert len(data.starts) == manifest["solved"] >= 3
+    assert data.states.shape[1] == 6 and len(data.owner) == len(data.states)
+    assert data.occupancy.shape == (len(data.starts), DEFAULT_GRID.size)
+
+
+def test_solved_paths_in_the_dataset_are_collision_free(tiny_dataset, robot):
+    data = load_dataset(tiny_dataset)
+    with World(robot) as world:
+        for k, seed in enumerate(data.scene_seeds):
+            world.set_scene(scenes.random_scene("pillars", int(seed)))
+            path = data.states[data.owner == k]
+            np.testing.assert_allclose(path[0], data.starts[k])
+            np.testing.assert_allclose(path[-1], data.goals[k])
+            for a, b in zip(path[:-1], path[1:]):
+                assert world.motion_valid(a, b, resolution=np.radians(0.2))
+
+
+def test_dataset_resumes_and_refuses_other_settings(tiny_dataset):
+    before = dataset_hash(tiny_dataset)
+    victim = tiny_dataset / "problems" / "p000002.npz"
+    victim.unlink()
+    make_dataset(tiny_dataset, DatasetConfig(family="pillars", problems=6, seed=0, time_limit=1.0), workers=1, progress=False)
+    assert dataset_hash(tiny_dataset) == before  # the same problem, regenerated identically
+    with pytest.raises(DatasetError, match="other settings"):
+        make_dataset(tiny_dataset, DatasetConfig(family="shelf", problems=6), workers=1, progress=False)
+
+
+def test_corrupt_dataset_is_refused(tiny_dataset, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    (copy / "problems" / "p000000.npz").write_bytes(b"not an npz")
+    with pytest.raises(DatasetError, match="hash|corrupt"):
+        load_dataset(copy)
+
+
+@pytest.fixture(scope="module")
+def trained(tiny_dataset, tmp_path_factory):
+    data = load_dataset(tiny_dataset)
+    log_dir = tmp_path_factory.mktemp("tb")
+    return train(data, Robot.load(), epochs=2, batch=64, seed=0, log_dir=log_dir, progress=False), log_dir
+
+
+def test_two_epoch_training_logs_and_is_seeded(trained, tiny_dataset):
+    result, log_dir = trained
+    assert len(result.losses) == 2 and all(np.isfinite(result.losses))
+    assert any(log_dir.rglob("events.out.tfevents.*"))
+    again = train(load_dataset(tiny_dataset), Robot.load(), epochs=2, batch=64, seed=0, progress=False)
+    for a, b in zip(result.sampler.model.parameters(), again.sampler.model.parameters()):
+        assert torch.equal(a, b)
+
+
+def test_samples_respect_the_joint_limits(trained, robot):
+    sampler = trained[0].sampler
+    scene = scenes.random_scene("pillars", scene_seed(0, "eval", 0))
+    q = sampler.sample(5000, robot.home, robot.home + 0.5, scene)
+    assert q.shape == (5000, 6)
+    assert np.all(q > robot.lower) and np.all(q < robot.upper)
+
+
+def test_mixed_sampler_mixes_at_lambda_and_batches_network_calls(trained, robot):
+    scene = scenes.random_scene("pillars", 1)
+    mixed = MixedSampler(trained[0].sampler, robot.home, robot.home + 0.5, scene, lam=0.5, seed=3, batch=100)
+    q = mixed.draw(1000)
+    assert q.shape == (1000, 6)
+    assert 400 < mixed.learned_drawn < 600
+    assert mixed.calls == -(-mixed.learned_drawn // 100)  # one network call per 100 learned samples
+    again = MixedSampler(trained[0].sampler, robot.home, robot.home + 0.5, scene, lam=0.5, seed=3, batch=100)
+    np.testing.assert_array_equal(again.draw(1000), q)
+
+
+def test_model_file_round_trip_and_bad_files(trained, tmp_path, robot):
+    sampler = trained[0].sampler
+    path = tmp_path / "sampler.pt"
+    sampler.save(path)
+    loaded = LearnedSampler.load(path, robot)
+    scene = scenes.random_scene("pillars", 1)
+    g = lambda: torch.Generator().manual_seed(0)  # noqa: E731
+    np.testing.assert_array_equal(loaded.sample(10, robot.home, robot.home, scene, g()),
+                                  sampler.sample(10, robot.home, robot.home, scene, g()))
+    assert loaded.dataset_hash == sampler.dataset_hash != ""
+    with pytest.raises(SamplerFileError, match="trained for robot 'irb140', not 'irb140-thesis'"):
+        LearnedSampler.load(path, Robot.load("irb140-thesis"))
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"\x00garbage")
+    with pytest.raises(SamplerFileError, match="not a readable model file"):
+        LearnedSampler.load(corrupt, robot)
+    other = tmp_path / "other_grid.pt"
+    coarse = LearnedSampler(sampler.model, robot, GridSpec(shape=(8, 8, 6)), sampler.dataset_hash)
+    coarse.save(other)
+    with pytest.raises(SamplerFileError, match="weights do not match the model's encoding"):
+        LearnedSampler.load(other, robot)
+
+
+@pytest.mark.slow
+def test_scripts_make_a_dataset_and_train(tmp_path):
+    out = tmp_path / "model"
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "train_sampler.py"), "--family", "pillars", "--problems", "4",
+         "--epochs", "2", "--out", str(out), "--workers", "1"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    assert (out / "sampler.pt").is_file() and (out / "dataset" / "dataset.json").is_file()
+    bad = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "make_dataset.py"), "--family", "kitchen", "--problems", "2",
+         "--out", str(tmp_path / "x")],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert bad.returncode == 1 and "Traceback" not in bad.stderr and "unknown scene family" in bad.stderr
+
+
+@pytest.mark.slow
+def test_dataset_on_a_local_ray_matches_the_process_pool(tmp_path, tiny_dataset):
+    pytest.importorskip("ray")
+    folder = tmp_path / "ray"
+    make_dataset(folder, DatasetConfig(family="pillars", problems=6, seed=0, time_limit=1.0), ray_address="local",
+                 progress=False)
+    assert dataset_hash(folder) == dataset_hash(tiny_dataset)
