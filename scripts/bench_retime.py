@@ -4,7 +4,8 @@ grid and limits, for several grid sizes, with and without torque limits. Prints 
 JSON.
 
     python scripts/bench_retime.py [--grids 100 200 500 1000] [--repeat 5] [--dynamics auto]
-                                   [--seed 0] [--waypoints 6] [--out out/bench_retime.json]
+                                   [--seed 0] [--waypoints 6] [--torque-scale 1.0]
+                                   [--out out/bench_retime.json]
 
 Times are medians over --repeat runs of the whole call (path dynamics, problem build, solve;
 for toppra: constraint set-up, TOPP-RA and its ConstAccel parametrisation). "solve" is Clarabel's
@@ -199,6 +200,8 @@ def main() -> int:
     ap.add_argument("--dynamics", choices=["auto", "world", "rnea"], default="auto")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--waypoints", type=int, default=6)
+    ap.add_argument("--torque-scale", type=float, default=1.0,
+                    help="multiply the robot's torque limits (its estimates are rarely reached on free paths)")
     ap.add_argument("--out", default="out/bench_retime.json")
     args = ap.parse_args()
     if args.repeat < 1 or min(args.grids) < 2:
@@ -209,6 +212,9 @@ def main() -> int:
     dyn_name, ID, L = make_dynamics(args.dynamics)
     path = Path(random_states(L, args.waypoints, args.seed))
     lim_va = Limits(velocity=L["velocity"], acceleration=L["acceleration"])
+    if not args.torque_scale > 0:
+        raise SystemExit("--torque-scale must be positive")
+    L = dict(L, torque=np.asarray(L["torque"]) * args.torque_scale)
     lim_all = Limits(velocity=L["velocity"], acceleration=L["acceleration"], torque=L["torque"])
     print(f"dynamics: {dyn_name}; path: {len(path.states)} states, {path.length:.3f} rad, "
           f"spline deviation {path.max_deviation:.3f} rad; repeat {args.repeat}")
@@ -255,6 +261,7 @@ def main() -> int:
                   f"  {fmt(v_ours)} | {fmt(row['toppra_violation'])}", flush=True)
     result = dict(
         dynamics=dyn_name, seed=args.seed, waypoints=args.waypoints, repeat=args.repeat,
+        torque_scale=args.torque_scale,
         path_length_rad=path.length, spline_max_deviation_rad=path.max_deviation,
         limits={k: np.asarray(v).tolist() for k, v in L.items()},
         toppra="0.6 TOPPRA, ParametrizeConstAccel, default constraint discretisation, same grid and spline",

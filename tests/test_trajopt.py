@@ -409,3 +409,53 @@ def test_start_speed_the_limits_cannot_stop_from():
 def test_bad_retime_arguments(kw, words):
     with pytest.raises(ValueError, match=words):
         retime(Path(random_path(0)), Limits(velocity=VEL6), **kw)
+
+
+# --------------------------------------------------------------------------- exact references
+
+
+@pytest.mark.parametrize("D, v, a", [(2.0, 1.0, 2.0), (0.3, 1.0, 2.0)])
+def test_straight_line_matches_the_analytic_trapezoid(D, v, a):
+    """One joint moving D rad from rest to rest: T = D/v + v/a (trapezoid) or 2 sqrt(D/a)."""
+    p = Path(np.array([[0.0], [D]]))
+    tr = retime(p, Limits(velocity=[v], acceleration=[a]), grid=400)
+    T = D / v + v / a if D > v * v / a else 2 * np.sqrt(D / a)
+    assert tr.duration == pytest.approx(T, rel=2e-3)
+    sm = tr.sample(1e-3)
+    assert np.max(np.abs(sm.qd)) <= v * (1 + 1e-6) and np.max(np.abs(sm.qdd)) <= a * (1 + 1e-6)
+
+
+def test_pruning_keeps_the_feasible_set():
+    from scipy.optimize import linprog
+
+    from trajopt.socp import _redundant
+
+    rng = np.random.default_rng(3)
+    K, R = 15, 10
+    alpha, beta = rng.normal(size=(2, K, R))
+    h = rng.uniform(0.2, 1.0, (K, R))
+    x0, x1 = rng.uniform(0.5, 2.0, (2, K))
+    x1[::4] = np.inf
+    red = _redundant(alpha, beta, h, x0, x1)
+    for k in range(K):
+        for j in range(R):
+            others = [i for i in range(R) if i != j]
+            res = linprog(-np.array([alpha[k, j], beta[k, j]]), A_ub=np.column_stack([alpha[k, others], beta[k, others]]),
+                          b_ub=h[k, others], bounds=[(0, x0[k]), (0, None if np.isinf(x1[k]) else x1[k])])
+            implied = res.status == 0 and -res.fun <= h[k, j] + 1e-9
+            assert red[k, j] == implied, (k, j)
+    # and on a real problem: the same optimum with and without pruning
+    from trajopt.dynamics import path_dynamics
+    from trajopt.socp import build_socp, solve_socp
+
+    p = Path(random_path(1))
+    lim = Limits(velocity=VEL6, acceleration=ACC6)
+    pd = path_dynamics(p, trajopt.make_grid(120, p.knots))
+    a, b = build_socp(pd, lim, prune=True), build_socp(pd, lim, prune=False)
+    assert a.A.shape[0] < 0.5 * b.A.shape[0]
+    assert solve_socp(a).objective == pytest.approx(solve_socp(b).objective, rel=1e-7)
+
+
+def test_inverse_dynamics_with_wrong_output_shape_is_reported(arm_path):
+    with pytest.raises(ValueError, match="must return 2 joint torques"):
+        retime(arm_path, ARM_LIMITS, lambda q, qd, qdd: np.zeros(3), grid=20)

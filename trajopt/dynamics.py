@@ -24,8 +24,14 @@ InverseDynamics = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np
 
 def _loop(fn: InverseDynamics, q: NDArray, qd: NDArray, qdd: NDArray) -> NDArray[np.float64]:
     out = np.empty_like(q)
+    n = q.shape[1]
     for i in range(q.shape[0]):
-        out[i] = np.asarray(fn(q[i], qd[i], qdd[i]), dtype=float).reshape(q.shape[1])
+        tau = np.asarray(fn(q[i], qd[i], qdd[i]), dtype=float)
+        if tau.size != n:
+            raise ValueError(
+                f"inverse_dynamics must return {n} joint torques for one state, got shape {tau.shape}"
+            )
+        out[i] = tau.reshape(n)
     return out
 
 

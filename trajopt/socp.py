@@ -189,11 +189,12 @@ def _redundant(
     Exact 2-D test by polar duality: with p0 = (t, t) strictly inside the polygon, row i is
     d_i . (p - p0) <= 1 with d_i = (alpha_i, beta_i) / (h_i - (alpha_i + beta_i) t), and the
     irredundant rows are the vertices of the convex hull of the points d_i. The hulls of all
-    intervals are found at once: sort the points by angle, then repeatedly drop every point lying
-    strictly inside the triangle (origin, previous live point, next live point). Points on a hull
-    edge (within `rtol`) and duplicates are kept, so nearly-active rows stay. Intervals without a
-    strictly interior p0 are left unpruned. Every dropped row is implied by kept rows of its own
-    interval, so the problem's feasible set is unchanged.
+    intervals are found at once: first drop the points strictly inside the polygon of the
+    extreme points in 8 directions (hull vertices, so this is exact), then sort the rest by angle
+    and repeatedly drop every point strictly inside the triangle (origin, previous live point,
+    next live point). Points on a hull edge (within `rtol`) and duplicates are kept, so
+    nearly-active rows stay. Intervals without a strictly interior p0 are left unpruned. Every
+    dropped row is implied by kept rows of its own interval: the feasible set is unchanged.
     """
     K, R = alpha.shape
     X0 = np.minimum(x0max, _BIG)
@@ -214,37 +215,58 @@ def _redundant(
     sl = np.where(ok[None, :], sl, 1.0)
     dx, dy = ax / sl, ay / sl
     R4 = R + 4
-    order = np.argsort(np.arctan2(dy, dx), axis=0, kind="stable")
     cols = np.arange(K)[None, :]
-    flat = order * K + cols
-    dx = dx.ravel()[flat]
-    dy = dy.ravel()[flat]
-    alive = np.broadcast_to(ok[None, :], (R4, K)).copy()  # only intervals with p0 take part
-    idx = np.arange(R4)[:, None]
-    dead_hi = np.full((1, K), R4)
-    for _ in range(R4):
+
+    def cross_inside(ux, uy, wx, wy, px, py):
+        """p strictly left of the directed segment u -> w (the origin's side), beyond rtol."""
+        vx, vy, qx, qy = wx - ux, wy - uy, px - ux, py - uy
+        # L1 norms bound the L2 norms from above: a slightly stricter, still cheap test
+        return vx * qy - vy * qx > rtol * (np.abs(vx) + np.abs(vy)) * (np.abs(qx) + np.abs(qy))
+
+    # 1) points strictly inside the polygon of the support points in 8 directions
+    ang = np.arange(8) * (np.pi / 4)
+    sup = np.argmax(np.cos(ang)[:, None, None] * dx[None] + np.sin(ang)[:, None, None] * dy[None], axis=1)
+    vx_, vy_ = dx[sup, cols], dy[sup, cols]  # (8, K), counter-clockwise
+    inner = np.ones((R4, K), dtype=bool)
+    for m in range(8):
+        u, w = m, (m + 1) % 8
+        same = sup[u] == sup[w]  # a repeated support point: no edge there
+        inner &= same[None, :] | cross_inside(vx_[u], vy_[u], vx_[w], vy_[w], dx, dy)
+    inner[sup, np.broadcast_to(cols, sup.shape)] = False  # the support points themselves stay
+    alive0 = ~inner & ok[None, :]
+    # 2) compact the survivors (padding: dead entries), sort by angle, peel non-hull points
+    n_alive = alive0.sum(axis=0)
+    Rm = int(max(1, n_alive.max()))
+    pick = np.argsort(~alive0, axis=0, kind="stable")[:Rm]  # survivors first, (Rm, K)
+    live = np.take_along_axis(alive0, pick, axis=0)
+    px_, py_ = np.take_along_axis(dx, pick, axis=0), np.take_along_axis(dy, pick, axis=0)
+    order = np.argsort(np.where(live, np.arctan2(py_, px_), 10.0), axis=0, kind="stable")
+    pick = np.take_along_axis(pick, order, axis=0)
+    alive = np.take_along_axis(live, order, axis=0)
+    px_, py_ = np.take_along_axis(px_, order, axis=0), np.take_along_axis(py_, order, axis=0)
+    idx = np.arange(Rm)[:, None]
+    hi = np.full((1, K), Rm)
+    for _ in range(Rm):
         pin = np.maximum.accumulate(np.where(alive, idx, -1), axis=0)
         last = pin[-1:]
         prev = np.vstack([last, pin[:-1]])
         prev = np.where(prev < 0, last, prev)
-        nin = np.minimum.accumulate(np.where(alive, idx, dead_hi)[::-1], axis=0)[::-1]
+        nin = np.minimum.accumulate(np.where(alive, idx, hi)[::-1], axis=0)[::-1]
         first = nin[:1]
         nxt = np.vstack([nin[1:], first])
-        nxt = np.where(nxt >= R4, first, nxt)
-        fp, fn = (prev * K + cols).ravel(), (nxt * K + cols).ravel()
-        ux, uy = dx.ravel()[fp].reshape(R4, K), dy.ravel()[fp].reshape(R4, K)
-        vx, vy = dx.ravel()[fn].reshape(R4, K) - ux, dy.ravel()[fn].reshape(R4, K) - uy
-        px, py = dx - ux, dy - uy
-        cross = vx * py - vy * px
-        inside = alive & (cross > 0) & (prev != nxt)
-        inside &= cross * cross > (rtol * rtol) * (vx * vx + vy * vy) * (px * px + py * py)
+        nxt = np.where(nxt >= Rm, first, nxt)
+        prev = np.clip(prev, 0, Rm - 1)  # columns with nothing alive
+        nxt = np.clip(nxt, 0, Rm - 1)
+        ux, uy = np.take_along_axis(px_, prev, axis=0), np.take_along_axis(py_, prev, axis=0)
+        wx, wy = np.take_along_axis(px_, nxt, axis=0), np.take_along_axis(py_, nxt, axis=0)
+        inside = alive & (prev != nxt) & cross_inside(ux, uy, wx, wy, px_, py_)
         if not inside.any():
             break
         alive &= ~inside
-    kept_sorted = alive | ~ok[None, :]
-    out = np.empty((R4, K), dtype=bool)
-    out.ravel()[flat.ravel()] = ~kept_sorted.ravel()
-    return out[:R].T
+    kept = np.zeros((R4, K), dtype=bool)
+    np.put_along_axis(kept, pick, alive, axis=0)
+    kept |= ~ok[None, :]
+    return ~kept[:R].T
 
 
 class _Rows:
