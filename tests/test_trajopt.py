@@ -137,6 +137,17 @@ def test_path_deviation_zero_for_straight_line_and_positive_for_corners():
     assert 0.01 < corner.max_deviation < 0.5
 
 
+def test_max_segment_brings_the_spline_closer_to_the_polyline():
+    Q = random_path(4)
+    dev = [Path(Q, max_segment=m).max_deviation for m in (None, 0.5, 0.1)]
+    assert dev[0] > dev[1] > dev[2] and dev[2] < 0.1 * dev[0]
+    p = Path(Q, max_segment=0.1)
+    np.testing.assert_allclose(p.q(0.0), Q[0])
+    np.testing.assert_allclose(p.q(1.0), Q[-1])
+    with pytest.raises(ValueError, match="max_segment"):
+        Path(Q, max_segment=0.0)
+
+
 def test_path_removes_repeated_states_and_zero_length_segments():
     Q = np.array([[0, 0, 0], [0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 0 + 1e-13], [1, 1, 0]], float)
     p = Path(Q)

@@ -10,7 +10,7 @@ collisions (see :func:`trajopt.check_trajectory`).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -63,6 +63,16 @@ def _drop_short_segments(states: NDArray[np.float64], min_segment: float) -> NDA
     return states[kept]
 
 
+def _split_long_segments(states: NDArray[np.float64], max_segment: float) -> NDArray[np.float64]:
+    """Insert evenly spaced states on every segment longer than `max_segment` (rad)."""
+    out = [states[:1]]
+    for a, b in zip(states[:-1], states[1:]):
+        m = max(1, int(np.ceil(np.linalg.norm(b - a) / max_segment)))
+        u = np.arange(1, m + 1)[:, None] / m
+        out.append(a + u * (b - a))
+    return np.vstack(out)
+
+
 class Path:
     """Cubic-spline path q(s) through joint-space states, s in [0, 1].
 
@@ -77,6 +87,10 @@ class Path:
     min_segment:
         States closer than this (rad, Euclidean in joint space) to the previous kept state are
         dropped, which removes repeated states and zero-length segments (default 1e-9 rad).
+    max_segment:
+        If given (rad), longer segments are split into equal straight pieces no longer than this
+        before fitting, so the spline follows the checked polyline more closely (corner rounding
+        stays near the corners; see :attr:`max_deviation`) at the cost of more knots.
 
     Attributes
     ----------
@@ -97,11 +111,16 @@ class Path:
         states: ArrayLike,
         bc_type: BoundaryCondition = "tangent",
         min_segment: float = 1e-9,
+        max_segment: Optional[float] = None,
     ) -> None:
         arr = _validate_states(states)
         if not (np.isfinite(min_segment) and min_segment >= 0):
             raise ValueError(f"min_segment must be finite and >= 0, got {min_segment}")
         arr = _drop_short_segments(arr, min_segment)
+        if max_segment is not None:
+            if not (np.isfinite(max_segment) and max_segment > 0):
+                raise ValueError(f"max_segment must be a positive number of radians, got {max_segment}")
+            arr = _split_long_segments(arr, float(max_segment))
         seg = np.linalg.norm(np.diff(arr, axis=0), axis=1)
         length = float(seg.sum())
         if len(arr) < 2 or length <= min_segment or not np.all(seg > 0):
