@@ -50,10 +50,11 @@ IRB140_LIMITS = dict(
 
 
 def rnea_model(dh=IRB140_DH, mass=(34.6, 16.0, 17.0, 6.0, 2.0, 0.5), g=9.81) -> Callable:
-    """Batched recursive Newton-Euler inverse dynamics of a standard-DH serial arm (numpy only).
+    """Batched recursive Newton-Euler inverse dynamics of a standard-DH serial arm (numpy only),
+    gravity g along -z of the base.
 
-    APPROXIMATE IRB140-like inertials (not the URDF's): link i's centre of mass halfway back
-    along its DH link (r_c = (-a/2, 0, d/2) in frame i... see code) and a solid-rod inertia.
+    APPROXIMATE IRB140-like inertials, not the URDF's: link i's centre of mass halfway between
+    the origins of DH frames i-1 and i (plus 2 cm along z_i), a thin-rod inertia about it.
     Returns f(q, qd, qdd) -> tau for (n,) or (N, n) arrays (rad, rad/s, rad/s^2 -> N m).
     """
     d, a = np.asarray(dh["d"], float), np.asarray(dh["a"], float)
@@ -70,6 +71,7 @@ def rnea_model(dh=IRB140_DH, mass=(34.6, 16.0, 17.0, 6.0, 2.0, 0.5), g=9.81) -> 
     z = np.array([0.0, 0.0, 1.0])
 
     def f(q, qd, qdd):
+        single = np.ndim(q) == 1
         q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
         N = q.shape[0]
         th = q + off
@@ -105,7 +107,7 @@ def rnea_model(dh=IRB140_DH, mass=(34.6, 16.0, 17.0, 6.0, 2.0, 0.5), g=9.81) -> 
             fn = fi
             zi = R[:, i, 2, :]  # z_{i-1} expressed in frame i (third row of R_i)
             tau[:, i] = np.sum(mu * zi, axis=1)
-        return tau if np.ndim(q) == 2 and np.asarray(q).shape[0] != 1 or N > 1 else tau[0]
+        return tau[0] if single else tau
 
     return f
 

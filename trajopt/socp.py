@@ -6,7 +6,11 @@ c_k <= sqrt(b_k) and d_k (c_k + c_{k+1}) >= 1 + gamma/2 (|tau_k^+ / tau_max|^2 +
 (rotated cones; the right-hand side of the seed's (5.32) must read c_{k+1} + c_k + d_k), where
 tau_k^+ and tau_{k+1}^- are the torques at the two ends of interval k. Acceleration
 qdd = q' a + q'' b and torque tau = m a + c b + g are bounded at BOTH ends of every interval (with
-b_k and with b_{k+1}, both with a_k), velocity as q'_i^2 b_k <= v_i^2, i.e. b_k <= bmax_k.
+b_k and with b_{k+1}, both with a_k); velocity as q'_i^2 b <= v_i^2 at the grid points and at the
+interior points chosen by :func:`velocity_points`. b_0, b_K (and c_0, c_K) are fixed by the
+boundary speeds (zero cone, no end cones: with b = 0 they would have no interior); b >= 0 needs
+no rows, the cones imply it. Acceleration/torque rows that are redundant within their own
+interval are dropped exactly (:func:`_redundant`), which removes most of them.
 
 Variables are scaled for conditioning: b = B x_b, c = sqrt(B) x_c, d = x_d / sqrt(B), objective
 sum 2 ds_k x_d,k = T sqrt(B), with B a typical value of s'^2 estimated from the limits.
@@ -27,10 +31,13 @@ from numpy.typing import NDArray
 from .dynamics import PathDynamics
 from .limits import Limits
 
-__all__ = ["VelocityPoints", "velocity_points", "Socp", "build_socp", "solve_socp", "max_boundary_speed", "SolveResult", "KIND_NAMES", "velocity_bound"]
+__all__ = [
+    "VelocityPoints", "velocity_points", "Socp", "build_socp", "solve_socp", "max_boundary_speed",
+    "SolveResult", "KIND_NAMES", "velocity_bound", "FAST_SETTINGS",
+]
 
-KIND_B_NONNEG, KIND_VELOCITY, KIND_ACCELERATION, KIND_TORQUE = 0, 1, 2, 3
-KIND_NAMES = {KIND_B_NONNEG: "s'^2 >= 0", KIND_VELOCITY: "velocity", KIND_ACCELERATION: "acceleration", KIND_TORQUE: "torque"}
+KIND_VELOCITY, KIND_ACCELERATION, KIND_TORQUE = 1, 2, 3
+KIND_NAMES = {KIND_VELOCITY: "velocity", KIND_ACCELERATION: "acceleration", KIND_TORQUE: "torque"}
 
 
 def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
