@@ -1,0 +1,148 @@
+"""Files of the thesis' workflow: ``start``/``goal`` files (one joint vector) and path CSVs.
+
+* A joint file holds exactly ``n`` numbers (six for the IRB140), separated by whitespace and/or
+  commas, on one or several lines; blank lines and ``#`` comments are ignored. Radians unless the
+  caller reads it with ``degrees=True``.
+* A path CSV has the header ``q1,...,qn`` and one row of radians per state; it is written atomically
+  (a temporary file in the same folder, then ``os.replace``), so a failed run never leaves a partial
+  file.
+
+Errors are ``FileFormatError`` (a ``ValueError``) with one sentence naming the file and, where it
+applies, the line.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from planners.errors import FileFormatError
+
+_SPLIT = re.compile(r"[\s,;]+")
+
+
+def _read_text(path) -> str:
+    name = os.fspath(path)
+    try:
+        data = Path(name).read_bytes()
+    except FileNotFoundError:
+        raise FileFormatError(f"{name}: no such file") from None
+    except IsADirectoryError:
+        raise FileFormatError(f"{name}: is a folder, not a file") from None
+    except PermissionError:
+        raise FileFormatError(f"{name}: permission denied") from None
+    except OSError as exc:
+        raise FileFormatError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{name}: not a text file (not UTF-8)") from None
+
+
+def read_joint_file(path, n: int = 6, degrees: bool = False) -> np.ndarray:
+    """The ``n`` joint values of a start/goal file as a float (n,) array in radians (the file's values
+    are converted from degrees when ``degrees``). Raises ``FileFormatError`` naming the file and line
+    for a missing file, a token that is not a number, NaN/infinity, or a count other than ``n``."""
+    name = os.fspath(path)
+    values: list[float] = []
+    for lineno, line in enumerate(_read_text(path).splitlines(), start=1):
+        text = line.split("#", 1)[0].strip()
+        if not text:
+            continue
+        for token in _SPLIT.split(text):
+            if not token:
+                continue
+            try:
+                v = float(token)
+            except ValueError:
+                raise FileFormatError(f"{name}, line {lineno}: {token!r} is not a number") from None
+            if not math.isfinite(v):
+                raise FileFormatError(f"{name}, line {lineno}: {token!r} is not a finite number")
+            values.append(v)
+    if len(values) != n:
+        raise FileFormatError(
+            f"{name}: expected {n} joint values ({'degrees' if degrees else 'radians'}), found {len(values)}"
+        )
+    arr = np.array(values, dtype=float)
+    return np.radians(arr) if degrees else arr
+
+
+def write_joint_file(path, q) -> str:
+    """Write one joint vector (rad) as a single line of numbers, atomically; returns the path."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="ascii") as fh:
+            fh.write(" ".join(repr(float(v)) for v in q) + "\n")
+    return os.fspath(path)
+
+
+@contextlib.contextmanager
+def atomic_path(target):
+    """Yield a temporary file name beside ``target``; it replaces ``target`` only if the block
+    succeeds, and is removed otherwise (so ``target`` is never half-written)."""
+    target = os.fspath(target)
+    folder = os.path.dirname(os.path.abspath(target))
+    if not os.path.isdir(folder):
+        raise FileFormatError(f"{target}: the folder {folder} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=folder)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_path_csv(path, P) -> str:
+    """Write a path (N, n) rad as CSV with header ``q1..qn`` (17 significant digits, so it reads back
+    bit-identical), atomically; returns the path written."""
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[0] == 0:
+        raise ValueError(f"a path must be a non-empty (N, n) array, got shape {P.shape}")
+    header = ",".join(f"q{i}" for i in range(1, P.shape[1] + 1))
+    with atomic_path(path) as tmp:
+        with open(tmp, "w", encoding="ascii", newline="\n") as fh:
+            fh.write(header + "\n")
+            np.savetxt(fh, P, delimiter=",", fmt="%.17g")
+            fh.flush()
+            os.fsync(fh.fileno())
+    return os.fspath(path)
+
+
+def read_path_csv(path, n: int | None = None) -> np.ndarray:
+    """Read a path CSV (header ``q1..qn``) as a float (N, n) array; ``FileFormatError`` naming file
+    and line for a bad header, a short or long row, or a value that is not a finite number."""
+    name = os.fspath(path)
+    lines = _read_text(path).splitlines()
+    if not lines:
+        raise FileFormatError(f"{name}, line 1: empty file, expected a header q1,...")
+    cols = [c.strip() for c in lines[0].split(",")]
+    expected = [f"q{i}" for i in range(1, len(cols) + 1)]
+    if cols != expected or (n is not None and len(cols) != n):
+        want = ",".join(f"q{i}" for i in range(1, (n or len(cols)) + 1))
+        raise FileFormatError(f"{name}, line 1: header must be {want}, got {lines[0]!r}")
+    rows = []
+    for lineno, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != len(cols):
+            raise FileFormatError(f"{name}, line {lineno}: expected {len(cols)} values, found {len(fields)}")
+        try:
+            row = [float(f) for f in fields]
+        except ValueError:
+            raise FileFormatError(f"{name}, line {lineno}: not all values are numbers: {line!r}") from None
+        if not all(math.isfinite(v) for v in row):
+            raise FileFormatError(f"{name}, line {lineno}: NaN or infinite value: {line!r}")
+        rows.append(row)
+    if not rows:
+        raise FileFormatError(f"{name}: no path rows after the header")
+    return np.array(rows, dtype=float)

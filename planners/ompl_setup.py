@@ -1,0 +1,269 @@
+"""The OMPL side of planning: which geometric planners the 2.0.1 bindings expose, their parameters,
+and a ``SimpleSetup`` over a ``World`` (6-D ``RealVectorStateSpace`` bounded by the joint limits, the
+world's collision checker, an explicit motion-check resolution, a path-length objective).
+
+Parameters. OMPL planners declare parameters in a ``ParamSet`` (``planner.params()``), but in the
+2.0.1 bindings ``params()`` (and ``getSpecs()``) cannot be called from Python ("Unable to convert
+function return value"). So ``planner_params`` reads the declared names from ``printSettings()`` and
+sets a value through the planner's bound setter (``range`` -> ``setRange`` ...). A declared name
+without a bound setter (BFMT's ``balanced``, ``optimality``) is reported as not settable; AORRTC
+declares nothing but has ``setRange``, so ``range`` is accepted there too.
+
+Objective. Every setup gets a ``PathLengthOptimizationObjective`` (joint-space path length, rad).
+With ``optimize=False`` its cost threshold is +inf, so every planner, the optimizing ones included
+(RRTstar, InformedRRTstar, SORRTstar, BITstar, AORRTC, PRMstar, FMT, BFMT), returns its first exact
+solution; with ``optimize=True`` the threshold is 0, which no path reaches, so optimizing planners
+refine their path until the time limit (non-optimizing ones still stop at their first solution).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import re
+from dataclasses import dataclass
+
+import ompl.base as ob
+import ompl.geometric as og
+import ompl.util as ou
+
+from planners.errors import PlannerParamError, UnknownPlanner
+
+#: The geometric planners of the OMPL 2.0.1 bindings, by name (``ompl.geometric.<name>``).
+PLANNERS: tuple[str, ...] = (
+    "RRT", "RRTConnect", "KPIECE1", "LBKPIECE1", "BKPIECE1", "PRM", "PRMstar", "RRTstar",
+    "InformedRRTstar", "SORRTstar", "BITstar", "FMT", "BFMT", "AORRTC",
+)
+
+#: Planners that optimise path cost (they honour ``optimize=True``).
+OPTIMIZING: frozenset[str] = frozenset(
+    {"PRMstar", "RRTstar", "InformedRRTstar", "SORRTstar", "BITstar", "FMT", "BFMT", "AORRTC"}
+)
+
+#: Planners of the thesis (Tables 3.1, 4.1) that the 2.0.1 bindings do not expose (ompl#1419).
+MISSING_IN_BINDINGS: tuple[str, ...] = ("LazyRRT", "EST", "SBL", "LazyPRM")
+
+#: Default motion-check resolution (rad): the longest joint-space step (Euclidean norm over the six
+#: joints, so no joint moves more than this) between two states checked along a motion. For the
+#: IRB140 (space extent 18.31 rad) this is 0.0027 of the extent; OMPL's default is 0.01 (0.18 rad).
+DEFAULT_RESOLUTION = 0.05
+
+# declared OMPL parameter name -> bound setter(s), the first present on the planner is used
+_SETTERS: dict[str, tuple[str, ...]] = {
+    "range": ("setRange",),
+    "goal_bias": ("setGoalBias",),
+    "intermediate_states": ("setIntermediateStates",),
+    "border_fraction": ("setBorderFraction",),
+    "failed_expansion_score_factor": ("setFailedExpansionCellScoreFactor",),
+    "min_valid_path_fraction": ("setMinValidPathFraction",),
+    "max_nearest_neighbors": ("setMaxNearestNeighbors",),
+    "cache_cc": ("setCacheCC",),
+    "extended_fmt": ("setExtendedFMT",),
+    "heuristics": ("setHeuristics",),
+    "num_samples": ("setNumSamples",),
+    "radius_multiplier": ("setRadiusMultiplier",),
+    "nearest_k": ("setNearestK",),
+    "use_k_nearest": ("setKNearest", "setUseKNearest", "setNearestK"),
+    "delay_rewiring_to_first_solution": ("setDelayRewiringUntilInitialSolution",),
+    "drop_unconnected_samples_on_prune": ("setDropSamplesOnPrune",),
+    "find_approximate_solutions": ("setConsiderApproximateSolutions",),
+    "prune_threshold_as_fractional_cost_change": ("setPruneThresholdFraction",),
+    "rewire_factor": ("setRewireFactor",),
+    "samples_per_batch": ("setSamplesPerBatch",),
+    "stop_on_each_solution_improvement": ("setStopOnSolnImprovement",),
+    "use_graph_pruning": ("setPruning",),
+    "use_just_in_time_sampling": ("setJustInTimeSampling",),
+    "use_strict_queue_ordering": ("setStrictQueueOrdering",),
+    "delay_collision_checking": ("setDelayCC",),
+    "focus_search": ("setFocusSearch",),
+    "informed_sampling": ("setInformedSampling",),
+    "new_state_rejection": ("setNewStateRejection",),
+    "number_sampling_attempts": ("setNumSamplingAttempts",),
+    "ordered_sampling": ("setOrderedSampling",),
+    "ordering_batch_size": ("setBatchSize",),
+    "prune_threshold": ("setPruneThreshold",),
+    "pruned_measure": ("setPrunedMeasure",),
+    "sample_rejection": ("setSampleRejection",),
+    "tree_pruning": ("setTreePruning",),
+    "use_admissible_heuristic": ("setAdmissibleCostToCome",),
+}
+_BOOL = {
+    "intermediate_states", "cache_cc", "extended_fmt", "heuristics", "nearest_k", "use_k_nearest",
+    "delay_rewiring_to_first_solution", "drop_unconnected_samples_on_prune", "find_approximate_solutions",
+    "stop_on_each_solution_improvement", "use_graph_pruning", "use_just_in_time_sampling",
+    "use_strict_queue_ordering", "delay_collision_checking", "focus_search", "informed_sampling",
+    "new_state_rejection", "ordered_sampling", "pruned_measure", "sample_rejection", "tree_pruning",
+    "use_admissible_heuristic", "balanced", "optimality",
+}
+_INT = {"max_nearest_neighbors", "num_samples", "samples_per_batch", "number_sampling_attempts", "ordering_batch_size"}
+
+
+@contextlib.contextmanager
+def ompl_log_level(level=ou.LOG_WARN):
+    """Run a block with OMPL's console log at ``level`` (restored afterwards)."""
+    old = ou.getLogLevel()
+    ou.setLogLevel(level)
+    try:
+        yield
+    finally:
+        ou.setLogLevel(old)
+
+
+def check_planner_name(name: str) -> str:
+    """``name`` if the bindings expose a geometric planner of that name, else ``UnknownPlanner``."""
+    if isinstance(name, str) and name in PLANNERS:
+        return name
+    hint = ""
+    if isinstance(name, str):
+        folded = {p.lower(): p for p in PLANNERS}
+        if name.lower() in folded:
+            hint = f" (did you mean {folded[name.lower()]!r}?)"
+        elif name in MISSING_IN_BINDINGS:
+            hint = " (it is not exposed by the OMPL 2.0.1 Python bindings, ompl#1419)"
+    raise UnknownPlanner(f"unknown planner {name!r}{hint}; valid planners: {', '.join(PLANNERS)}")
+
+
+def declared_params(planner) -> dict[str, str]:
+    """The parameters a planner declares, with their current values as OMPL prints them."""
+    with ompl_log_level(ou.LOG_ERROR):  # BITstar's getters warn that two options are obsolete
+        text = planner.printSettings()
+    out = {}
+    for line in text.splitlines()[1:]:
+        m = re.match(r"\s*([A-Za-z0-9_.]+)\s*=\s*(.*)$", line)
+        if m:
+            out[m.group(1)] = m.group(2).strip()
+    return out
+
+
+def settable_params(planner) -> list[str]:
+    """Parameter names ``set_params`` accepts for this planner instance."""
+    names = set(declared_params(planner))
+    names |= {n for n, setters in _SETTERS.items() if any(hasattr(planner, s) for s in setters)}
+    return sorted(n for n in names if _setter(planner, n) is not None)
+
+
+def _setter(planner, name: str):
+    for attr in _SETTERS.get(name, ()):
+        if hasattr(planner, attr):
+            return getattr(planner, attr)
+    return None
+
+
+def _convert(name: str, value, planner_name: str):
+    where = f"planner {planner_name} parameter {name!r}"
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if name in _BOOL:
+            if text in ("1", "true", "yes", "on"):
+                return True
+            if text in ("0", "false", "no", "off"):
+                return False
+            raise PlannerParamError(f"{where} must be a boolean (true/false/1/0), got {value!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise PlannerParamError(f"{where} must be a number, got {value!r}") from None
+    if name in _BOOL:
+        if isinstance(value, bool) or value in (0, 1):
+            return bool(value)
+        raise PlannerParamError(f"{where} must be a boolean, got {value!r}")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise PlannerParamError(f"{where} must be a finite number, got {value!r}")
+    if name in _INT:
+        if float(value) != int(value) or value < 0:
+            raise PlannerParamError(f"{where} must be a non-negative integer, got {value!r}")
+        return int(value)
+    if value < 0:
+        raise PlannerParamError(f"{where} must be non-negative, got {value!r}")
+    return float(value)
+
+
+def set_params(planner, planner_name: str, params: dict) -> dict[str, str]:
+    """Set ``params`` (name -> value; bool, number or the string OMPL would take) on ``planner``;
+    returns the declared parameters afterwards. Unknown names raise ``PlannerParamError`` listing the
+    valid ones."""
+    if not params:
+        return declared_params(planner)
+    valid = settable_params(planner)
+    declared = declared_params(planner)
+    for name, value in params.items():
+        setter = _setter(planner, name)
+        if setter is None:
+            if name in declared:
+                raise PlannerParamError(
+                    f"planner {planner_name} parameter {name!r} is declared by OMPL but has no setter in the "
+                    f"2.0.1 Python bindings; settable: {', '.join(valid) or 'none'}"
+                )
+            raise PlannerParamError(
+                f"planner {planner_name} has no parameter {name!r}; valid parameters: {', '.join(valid) or 'none'}"
+            )
+        setter(_convert(name, value, planner_name))
+    return declared_params(planner)
+
+
+@dataclass
+class Setup:
+    """A ready-to-solve OMPL problem over a world (keep it local and call ``release()``)."""
+
+    ss: og.SimpleSetup
+    space: ob.RealVectorStateSpace
+    si: ob.SpaceInformation
+    objective: ob.OptimizationObjective
+    resolution: float  # rad
+    fraction: float  # of the space's maximum extent, as OMPL takes it
+
+    def state(self, q) -> ob.State:
+        s = self.space.allocState()
+        s[0:len(q)] = [float(v) for v in q]
+        return s
+
+    def release(self) -> None:
+        """Drop the solution, planner data and references, so that no OMPL object outlives the call
+        (nanobind reports objects alive at interpreter exit as leaks)."""
+        with contextlib.suppress(Exception):
+            self.ss.clear()
+        self.ss = self.space = self.si = self.objective = None  # type: ignore[assignment]
+
+
+def make_setup(world, resolution: float = DEFAULT_RESOLUTION, optimize: bool = False) -> Setup:
+    """SimpleSetup over ``world``: bounds = joint limits, validity = ``world.is_valid_unchecked``,
+    motion checks every ``resolution`` rad of joint-space distance, path-length objective."""
+    robot = world.robot
+    n = robot.dof
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(robot.lower[i]))
+        bounds.setHigh(i, float(robot.upper[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    check = world.is_valid_unchecked
+    # Keep the callback lean: one slice call gives the n values as a list.
+    ss.setStateValidityChecker(lambda s: check(s[0:n]))
+    si = ss.getSpaceInformation()
+    extent = space.getMaximumExtent()
+    fraction = float(resolution) / extent
+    si.setStateValidityCheckingResolution(fraction)
+    objective = ob.PathLengthOptimizationObjective(si)
+    objective.setCostThreshold(ob.Cost(0.0 if optimize else math.inf))
+    ss.setOptimizationObjective(objective)
+    return Setup(ss, space, si, objective, float(resolution), fraction)
+
+
+def make_planner(setup: Setup, name: str, params: dict | None = None):
+    """An ``ompl.geometric.<name>`` planner on ``setup`` with ``params`` applied."""
+    planner = getattr(og, check_planner_name(name))(setup.si)
+    set_params(planner, name, dict(params or {}))
+    return planner
+
+
+def seed_ompl(seed: int) -> None:
+    """Seed OMPL's global seed generator (``ompl.util.RNG.setSeed``). Every RNG created afterwards
+    (planner, samplers, simplifier) draws its seed from it, so building the same objects in the same
+    order after this call reproduces a run. ``seed`` >= 0; OMPL refuses 0, so ``seed + 1`` is passed."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32 - 1:
+        raise ValueError(f"seed must be an integer in [0, 2**32 - 2], got {seed!r}")
+    # OMPL logs an error ("random number generation already started") on every call after the first,
+    # but still reseeds the generator of per-instance seeds: silence it.
+    with ompl_log_level(ou.LOG_NONE):
+        ou.RNG.setSeed(seed + 1)
