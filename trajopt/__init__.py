@@ -7,7 +7,7 @@ Clarabel and returns a :class:`Trajectory`; ``traj.sample(dt)`` gives t, q, qd, 
 the thesis' figures. SI units throughout (rad, s, N m). No simulator or planner imports.
 """
 
-from .check import check_trajectory
+from .check import check_trajectory, fit_checked_path
 from .dynamics import batch_inverse_dynamics, path_dynamics
 from .fileio import load_csv, save_csv
 from .limits import Limits
@@ -22,6 +22,7 @@ __all__ = [
     "Trajectory",
     "Samples",
     "check_trajectory",
+    "fit_checked_path",
     "save_csv",
     "load_csv",
     "batch_inverse_dynamics",

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from .path import Path
 from .trajectory import Trajectory
 
-__all__ = ["check_trajectory"]
+__all__ = ["check_trajectory", "fit_checked_path", "REFINEMENTS"]
 
 
 def check_trajectory(
@@ -54,3 +54,32 @@ def check_trajectory(
         if not is_valid(q[i]):
             return False, (i if keys is None else float(keys[i]))
     return True, None
+
+
+#: Segment lengths (rad) tried by :func:`fit_checked_path`, coarse to fine; None = the states as given.
+REFINEMENTS: tuple[Optional[float], ...] = (None, 0.5, 0.2, 0.1, 0.05, 0.02)
+
+
+def fit_checked_path(
+    states: ArrayLike,
+    is_valid: Callable[[NDArray[np.float64]], bool],
+    resolution: float = 1e-2,
+    refinements: tuple[Optional[float], ...] = REFINEMENTS,
+) -> Path:
+    """The smoothest spline :class:`Path` through ``states`` that passes ``is_valid`` when checked at
+    ``resolution`` rad: the states as given first, then with long segments split ever finer
+    (``max_segment`` in ``refinements``), which pulls the spline onto the checked polyline.
+
+    Raises ValueError when even the finest refinement touches an invalid configuration (the
+    polyline itself is then not valid at ``resolution``).
+    """
+    bad = None
+    for max_segment in refinements:
+        path = Path(states, max_segment=max_segment)
+        ok, bad = check_trajectory(path, is_valid, resolution=resolution)
+        if ok:
+            return path
+    raise ValueError(
+        f"no collision-free spline through the path: even with segments of {refinements[-1]} rad the "
+        f"spline is invalid at s = {bad:.4f}; re-plan, or check the path at {resolution} rad"
+    )

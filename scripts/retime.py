@@ -1,0 +1,65 @@
+#!/usr/bin/env python
+"""Retime a planned path (validPath.csv) into a time-optimal trajectory under the robot's velocity,
+acceleration and torque limits: the second half of the thesis' framework.
+
+    python scripts/retime.py out/validPath.csv --out out/trajectory.csv --plots out/plots \\
+        [--scene benchmark] [--gamma 0.0] [--scale 1.0] [--grid 200] [--payload 0] [--robot irb140]
+
+The spline through the path is re-checked for collision in --scene (the planner only checked the
+straight segments) and refined until it is collision-free. The trajectory CSV has the columns
+t, q1..q6, qd1..qd6, qdd1..qdd6, tau1..tau6 (s, rad, rad/s, rad/s^2, N m), sampled every --dt s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _cli import fail  # noqa: E402
+
+import scenes  # noqa: E402
+from envs import Robot, World  # noqa: E402
+from planners.io import read_path_csv  # noqa: E402
+from planners.retiming import retime_path  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("path", help="path CSV (header q1..q6, radians)")
+    parser.add_argument("--out", required=True, help="trajectory CSV to write")
+    parser.add_argument("--plots", default=None, help="folder for the Figures 5.4-5.9 plots (PNG)")
+    parser.add_argument("--scene", default=None, help="scene to re-check the spline in (name or file)")
+    parser.add_argument("--robot", default="irb140")
+    parser.add_argument("--gamma", type=float, default=0.0, help="time-energy weight (thesis (5.14)); 0 = time-optimal")
+    parser.add_argument("--scale", type=float, default=1.0, help="velocity-limit scale in (0, 1]")
+    parser.add_argument("--grid", type=int, default=None, help="grid points (default 200)")
+    parser.add_argument("--payload", type=float, default=0.0, help="payload mass, kg, 0.10 m past the flange")
+    parser.add_argument("--no-torque", action="store_true", help="velocity and acceleration limits only")
+    parser.add_argument("--dt", type=float, default=1e-3, help="sampling period of the CSV, s")
+    args = parser.parse_args()
+    try:
+        robot = Robot.load(args.robot).with_payload(args.payload)
+        states = read_path_csv(args.path, n=robot.dof)
+        scene = scenes.load(args.scene) if args.scene else scenes.Scene("empty", ())
+        with World(robot, scene) as world:
+            result = retime_path(world, states, gamma=args.gamma, velocity_scale=args.scale, grid=args.grid,
+                                 torque=not args.no_torque, dt=args.dt)
+            if not result.collision_free:
+                fail(f"the retimed trajectory collides in scene {scene.name!r}; re-plan with a finer resolution")
+            result.samples.save_csv(args.out)
+            plots = []
+            if args.plots:
+                from trajopt.plots import plot_trajectory
+
+                plots = plot_trajectory(result.trajectory, args.plots, samples=result.samples)
+    except (ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    print(f"{args.path}: {len(states)} states -> {result.summary()}")
+    print(f"wrote {args.out}" + (f" and {len(plots)} plots in {args.plots}" if plots else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
