@@ -1,13 +1,22 @@
 #!/usr/bin/env python
-"""The main job on the standard scenes: load each cell, report how many random configurations are
-valid, and write a picture of the robot in each cell (PNG, rendered headless).
+"""The whole job on the default scene, end to end: load the `benchmark` cell, plan the thesis' query
+(joint 1 from -pi to pi, the other joints at 0), simplify, retime time-optimally under the robot's
+limits, re-check the trajectory densely for collision, and write the results:
 
-    python scripts/demo.py [--out out] [--samples 2000] [--seed 0]
+    out/validPath.csv        the planned path (q1..q6, rad)
+    out/trajectory.csv       t, q, qd, qdd, tau every 1 ms
+    out/plots/*.png          the thesis' Figures 5.4-5.9
+    out/run.gif, out/run_sheet.png   the robot moving in its cell (when playback is available)
+    out/scene_<name>.png     a picture of every standard scene
+    out/summary.json         the numbers printed at the end
+
+    python scripts/demo.py [--out out] [--planner RRTConnect] [--seed 1] [--time 5]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -22,31 +31,83 @@ from _cli import fail, write_json  # noqa: E402
 import scenes  # noqa: E402
 from envs import Robot, World  # noqa: E402
 from envs.render import render  # noqa: E402
+from planners import plan  # noqa: E402
+from planners.io import write_path_csv  # noqa: E402
+from planners.retiming import retime_path  # noqa: E402
+
+
+def scene_pictures(robot: Robot, out: str, samples: int, seed: int) -> list[dict]:
+    """Per standard scene: the share of random configurations that are valid, and a picture."""
+    q = np.random.default_rng(seed).uniform(robot.lower, robot.upper, size=(samples, robot.dof))
+    rows = []
+    print(f"{'scene':<12}{'objects':>8}{'valid':>14}  picture")
+    for name in scenes.names():
+        with World(robot, scenes.load(name)) as world:
+            valid = sum(world.is_valid(row) for row in q)
+            picture = os.path.join(out, f"scene_{name}.png")
+            iio.imwrite(picture, render(world, robot.home, 640, 480))
+            rows.append({"scene": name, "objects": len(world.scene), "valid": valid, "samples": samples})
+        print(f"{name:<12}{rows[-1]['objects']:>8}{valid:>7}/{samples:<6}  {picture}")
+    return rows
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="out", help="output folder")
-    parser.add_argument("--samples", type=int, default=2000, help="random configurations per scene")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scene", default="benchmark")
+    parser.add_argument("--planner", default="RRTConnect")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--time", type=float, default=5.0, help="planning time limit, s")
+    parser.add_argument("--samples", type=int, default=2000, help="random configurations per scene picture")
     args = parser.parse_args()
-    if args.samples < 1:
-        fail("--samples must be at least 1")
+    started = time.perf_counter()
     os.makedirs(args.out, exist_ok=True)
     robot = Robot.load("irb140")
-    q = np.random.default_rng(args.seed).uniform(robot.lower, robot.upper, size=(args.samples, robot.dof))
-    rows = []
-    print(f"{'scene':<12}{'objects':>8}{'valid':>14}{'checks/s':>11}  picture")
-    for name in scenes.names():
-        with World(robot, scenes.load(name)) as world:
-            start = time.perf_counter()
-            valid = sum(world.is_valid(row) for row in q)
-            rate = args.samples / (time.perf_counter() - start)
-            picture = os.path.join(args.out, f"scene_{name}.png")
-            iio.imwrite(picture, render(world, robot.home, 640, 480))
-        rows.append({"scene": name, "objects": len(world.scene), "valid": valid, "samples": args.samples})
-        print(f"{name:<12}{len(world.scene):>8}{valid:>7}/{args.samples:<6}{rate:>11,.0f}  {picture}")
-    write_json(os.path.join(args.out, "demo_summary.json"), {"scenes": rows})
+    summary: dict = {"scenes": scene_pictures(robot, args.out, args.samples, args.seed)}
+
+    start, goal = robot.home.copy(), robot.home.copy()
+    start[0], goal[0] = -math.pi, math.pi
+    try:
+        world = World(robot, scenes.load(args.scene))
+    except ValueError as exc:
+        fail(str(exc))
+    with world:
+        print(f"\nplanning the thesis' query in {args.scene!r}: joint 1 from -pi to pi")
+        result = plan(world, start, goal, planner=args.planner, time_limit=args.time, seed=args.seed)
+        print(result.report())
+        if not result.solved:
+            fail(f"{args.planner} found no exact solution in {args.time:g} s; try --time or --seed")
+        path_csv = write_path_csv(os.path.join(args.out, "validPath.csv"), result.path)
+
+        print("\nretiming time-optimally under the velocity, acceleration and torque limits")
+        retimed = retime_path(world, result.path)
+        print(retimed.summary())
+        if not retimed.collision_free:
+            fail("the retimed trajectory collides; re-plan with another --seed")
+        traj_csv = retimed.samples.save_csv(os.path.join(args.out, "trajectory.csv"))
+        from trajopt.plots import plot_trajectory
+
+        plots = plot_trajectory(retimed.trajectory, os.path.join(args.out, "plots"), samples=retimed.samples)
+        video: list[str] = []
+
+    t = retimed.trajectory
+    summary.update({
+        "scene": args.scene, "planner": args.planner, "seed": args.seed,
+        "planning_time_s": result.planning_time, "simplify_time_s": result.simplify_time,
+        "checks": result.checks, "states_before_simplify": result.states_before_simplify,
+        "states_after_simplify": result.states_after_simplify, "path_states": len(result.path),
+        "path_length_rad": result.length, "duration_s": t.duration, "solver_status": t.status,
+        "solve_time_s": t.solve_time, "grid_points": len(t.s), "active_limits": retimed.active,
+        "collision_free": retimed.collision_free, "files": [path_csv, traj_csv, *plots, *video],
+        "demo_seconds": time.perf_counter() - started,
+    })
+    write_json(os.path.join(args.out, "summary.json"), summary)
+    print(f"\nsummary: {args.planner} planned in {result.planning_time * 1e3:.1f} ms with {result.checks} checks; "
+          f"{len(result.path)} path states; trajectory {t.duration:.3f} s "
+          f"(limits active {retimed.active['any']:.0%} of the time); demo took {summary['demo_seconds']:.1f} s")
+    print(f"wrote {path_csv}, {traj_csv}, {len(plots)} plots in {os.path.join(args.out, 'plots')}"
+          + (f", {', '.join(video)}" if video else ""))
+    print(f"open the viewer: .venv/bin/python scripts/view.py --scene {args.scene} {traj_csv}")
     return 0
 
 
