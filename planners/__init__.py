@@ -24,7 +24,7 @@ from planners.plan import VERIFY_RESOLUTION, Plan, check_configuration, plan
 def planner_params(name: str) -> dict[str, str]:
     """The parameters ``plan(..., **params)`` accepts for planner ``name``, with OMPL's defaults (as
     text). Raises ``UnknownPlanner`` for a name the bindings lack."""
-    from planners.ompl_setup import _setter, check_planner_name, declared_params, make_setup, settable_params
+    from planners.ompl_setup import check_planner_name, declared_params, make_setup, settable_params
     from envs import World
     import ompl.geometric as og
 

@@ -92,6 +92,9 @@ def atomic_path(target):
         raise FileFormatError(f"{target}: the folder {folder} does not exist")
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=folder)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private (0600); give it a normal file's mode
     try:
         yield tmp
         os.replace(tmp, target)

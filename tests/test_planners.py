@@ -265,3 +265,22 @@ def test_no_nanobind_leak_warnings_at_exit(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "True"]
     assert "leak" not in out.stderr, out.stderr
+
+
+def test_a_smoothed_path_that_fails_the_dense_check_is_never_returned(make_world, monkeypatch):
+    import planners.plan as plan_module
+
+    world = make_world("benchmark")
+    real = plan_module._first_bad_segments
+    calls = []
+
+    def fail_first(world_, P, step):  # pretend the smoothed path grazes an obstacle
+        calls.append(len(P))
+        return [0] if len(calls) == 1 else real(world_, P, step)
+
+    monkeypatch.setattr(plan_module, "_first_bad_segments", fail_first)
+    r = plan(world, THESIS_START, THESIS_GOAL, seed=4)
+    assert len(calls) == 2 and r.solved
+    assert r.simplified.endswith("(smoothing rejected)") and "failed the dense re-check" in r.notes[0]
+    assert r.states_after_simplify == calls[1]
+    assert_good_path(world, r, THESIS_START, THESIS_GOAL)
