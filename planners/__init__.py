@@ -8,7 +8,7 @@ pose goals with analytic inverse kinematics (``ik``).
         print(result.report())
         result.path  # (N, 6) rad, N >= 20
 
-Units: radians, metres, seconds. See ``planners.plan`` for the steps and ``planners.ompl_setup`` for
+Units: radians, metres, seconds. See ``planners.planning`` (``plan``) for the steps and ``planners.ompl_setup`` for
 what the OMPL 2.0.1 bindings allow (planners, parameters, objective).
 """
 
@@ -18,7 +18,7 @@ from planners.errors import (
 from planners.ik import check_structure as check_ik_structure
 from planners.ik import ik, pose_matrix, why_unreachable
 from planners.ompl_setup import DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, OPTIMIZING, PLANNERS, check_planner_name
-from planners.plan import VERIFY_RESOLUTION, Plan, check_configuration, plan
+from planners.planning import VERIFY_RESOLUTION, Plan, check_configuration, plan
 
 
 def planner_params(name: str) -> dict[str, str]:

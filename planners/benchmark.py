@@ -39,7 +39,7 @@ from planners.ompl_setup import (
     DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, PLANNERS, check_planner_name, make_planner, make_setup,
     ompl_log_level, seed_ompl,
 )
-from planners.plan import check_configuration, plan
+from planners.planning import check_configuration, plan
 
 #: The planners of the thesis' Table 4.1, in its order.
 THESIS_PLANNERS = ("RRT", "LazyRRT", "RRTConnect", "KPIECE1", "LBKPIECE1")

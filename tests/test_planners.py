@@ -1,4 +1,4 @@
-"""planners.plan: valid, dense-checked paths on the standard scenes, reproducibility, input errors,
+"""planners.plan (module planners.planning): dense-checked paths on the standard scenes, seeds, input errors,
 every planner of the bindings, pose goals, unreachable goals."""
 
 from __future__ import annotations
@@ -239,7 +239,7 @@ def test_unreachable_goal_is_not_solved_and_returns_in_time(make_world, name):
 
 
 def test_repair_replans_a_colliding_segment(make_world):
-    from planners.plan import Plan, _repair
+    from planners.planning import Plan, _repair
 
     world = make_world("benchmark")
     P = np.array([THESIS_START, THESIS_GOAL], dtype=float)  # straight through the pillars
@@ -268,7 +268,7 @@ def test_no_nanobind_leak_warnings_at_exit(tmp_path):
 
 
 def test_a_smoothed_path_that_fails_the_dense_check_is_never_returned(make_world, monkeypatch):
-    import planners.plan as plan_module
+    import planners.planning as plan_module
 
     world = make_world("benchmark")
     real = plan_module._first_bad_segments
