@@ -75,6 +75,11 @@ class _ReachEnvBase(gym.Env):
         _choice("goal", goal, _GOALS)
         _choice("reward", reward, _REWARDS)
         _choice("on_collision", on_collision, _ON_COLLISION)
+        if reward == "sparse" and on_collision == "terminate":
+            raise ValueError(
+                "reward='sparse' with on_collision='terminate' rewards crashing (an episode cut short collects "
+                "fewer -1 rewards); use the dense reward or on_collision='refuse'"
+            )
         if render_mode is not None:
             _choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
         _number("blocked_fraction", blocked_fraction, lo=0.0, hi=1.0)
@@ -569,7 +574,10 @@ class IRB140ReachEnv(_ReachEnvBase):
 
     ``compute_reward(achieved_goal, desired_goal, info)`` gives the same reward for a single step or a
     batch (HER relabelling); the dense progress term reads ``info["previous_achieved_goal"]`` and the
-    penalty ``info["refused"]``, both of which ``step`` returns.
+    penalty ``info["refused"]``, both of which ``step`` returns, so SB3's ``HerReplayBuffer`` needs
+    ``copy_info_dict=True`` with the dense reward (it passes empty infos otherwise); the sparse reward
+    reads no info. The sparse reward cannot be combined with ``on_collision="terminate"`` (ending the
+    episode early would pay).
 
     ## Starting state
     In ``scene="random"`` mode a new scene of ``family`` (``scenes.families()``) is drawn at every reset
@@ -684,10 +692,11 @@ def _info_arrays(info: Any, n: int, goal_dim: int) -> tuple[np.ndarray, np.ndarr
             items = list(np.asarray(info, dtype=object).reshape(-1))
             prev = np.array([it["previous_achieved_goal"] for it in items], dtype=np.float64).reshape(-1, goal_dim)
             refused = np.array([it["refused"] for it in items], dtype=np.float64)
-    except (KeyError, TypeError) as exc:
+    except (KeyError, TypeError, IndexError) as exc:
         raise ValueError(
             "the dense reward needs info['previous_achieved_goal'] and info['refused'] as step() returns them "
-            f"(a dict, or a list of dicts for a batch); got {type(info).__name__} without {exc}"
+            f"(a dict, or a list of dicts for a batch), got a {type(info).__name__} without {exc}; with SB3's "
+            "HerReplayBuffer pass replay_buffer_kwargs=dict(copy_info_dict=True), or use reward='sparse'"
         ) from None
     if prev.shape[0] == 1 and n > 1:
         prev, refused = np.repeat(prev, n, axis=0), np.repeat(refused, n)
