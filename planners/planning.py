@@ -36,6 +36,7 @@ import ompl.geometric as og
 import ompl.util as ou
 
 from planners.errors import InvalidQuery
+from planners.seeding import SAMPLER_PLANNERS, Sampler, SamplerStats, install, waypoints
 from planners.ik import IKError, check_pose, ik, why_unreachable
 from planners.ompl_setup import (
     DEFAULT_RESOLUTION, OPTIMIZING, check_planner_name, make_planner, make_setup, ompl_log_level, seed_ompl,
@@ -87,6 +88,8 @@ class Plan:
     start: np.ndarray | None = None
     goal: np.ndarray | None = None
     params: dict[str, str] = field(default_factory=dict)
+    sampler_calls: int = 0
+    seeding: str = ""
 
     def report(self) -> str:
         """A few lines for people: outcome, times, checks, states, length."""
@@ -107,6 +110,8 @@ class Plan:
             )
         if self.solved:
             lines.append(f"  path length {self.length:.4f} rad (joint space)")
+        if self.seeding:
+            lines.append(f"  seeding: {self.seeding}; {self.sampler_calls} configurations drawn from the sampler")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
 
@@ -126,6 +131,7 @@ def plan(
     optimize: bool = False,
     verify_resolution: float = VERIFY_RESOLUTION,
     verbose: bool = False,
+    sampler: Sampler | None = None,
     **planner_params,
 ) -> Plan:
     """Plan a collision-free joint-space path for ``world.robot`` from ``start`` to a goal.
@@ -141,7 +147,10 @@ def plan(
     joint-space (Euclidean) distance, given to OMPL as a fraction of the space's extent.
     ``optimize``: optimizing planners refine until ``time_limit`` instead of returning their first
     solution. ``verify_resolution``: per-joint step (rad) of the final dense re-check. ``verbose``:
-    show OMPL's info messages (otherwise only its errors).
+    show OMPL's info messages (otherwise only its errors). ``sampler``: an object with ``draw(n) ->
+    (n, 6)`` configurations (a learned sampler, a policy's rollout, ...) that seeds the planner: PRM,
+    PRMstar and BKPIECE1 draw their samples from it; every other planner plans through waypoints
+    drawn from it (see ``planners.seeding``); ``Plan.sampler_calls`` counts what was drawn.
 
     Raises ``InvalidQuery`` (start/goal), ``UnknownPlanner``, ``PlannerParamError``, ``ValueError``
     (other arguments) before planning. Returns a ``Plan``; no exact solution gives ``solved=False``.
@@ -160,11 +169,14 @@ def plan(
     start_q = check_configuration(world, start, "start")
     goals = _goal_configurations(world, goal, goal_pose, start_q)
 
+    if sampler is not None and not callable(getattr(sampler, "draw", None)):
+        raise ValueError(f"sampler must have a draw(n) method returning (n, 6) configurations, got {sampler!r}")
+    args = (world, start_q, goals, name, time_limit, None if seed is None else int(seed), simplify, int(min_states),
+            resolution, optimize, verify_resolution, planner_params)
     with ompl_log_level(ou.LOG_INFO if verbose else ou.LOG_ERROR):
-        return _solve(
-            world, start_q, goals, name, time_limit, None if seed is None else int(seed), simplify, int(min_states),
-            resolution, optimize, verify_resolution, planner_params,
-        )
+        if sampler is not None and name not in SAMPLER_PLANNERS:
+            return _solve_by_waypoints(*args, sampler=sampler)
+        return _solve(*args, sampler=sampler)
 
 
 def check_configuration(world, q, which: str) -> np.ndarray:
@@ -250,11 +262,14 @@ def _first_bad_segments(world, P: np.ndarray, step: float) -> list[int]:
 
 
 def _solve(world, start_q, goals, name, time_limit, seed, simplify, min_states, resolution, optimize,
-           verify_resolution, planner_params, depth: int = 0) -> Plan:
+           verify_resolution, planner_params, depth: int = 0, sampler: Sampler | None = None) -> Plan:
     checks0 = world.checks
     if seed is not None:
         seed_ompl(seed)  # before any OMPL object exists, so every RNG instance is seeded from it
     setup = make_setup(world, resolution, optimize=optimize)
+    stats, alive = SamplerStats(), []
+    if sampler is not None:
+        alive = install(setup, world, sampler, stats, seed=seed or 0)
     result = Plan(
         path=np.zeros((0, world.robot.dof)), solved=False, exact=False, status="", planner=name,
         planning_time=0.0, resolution=resolution, resolution_fraction=setup.fraction,
@@ -298,78 +313,141 @@ def _solve(world, start_q, goals, name, time_limit, seed, simplify, min_states, 
         result.status = status.asString()
         result.checks_by_step["planning"] = world.checks - checks0
         result.exact = path is not None
+        if sampler is not None:
+            result.sampler_calls = stats.drawn
+            result.seeding = f"{name} drew {stats.served} valid samples from the sampler ({stats.requests} requests)"
         if not result.exact:
             result.checks = world.checks - checks0
             return result
+        return _finish(world, setup, path, result, name, simplify, min_states, time_limit, resolution,
+                       verify_resolution, start_q, goals, depth, checks0)
+    finally:
+        alive.clear()
+        setup.release()
 
-        dim = world.robot.dof
-        raw = og.PathGeometric(path)
-        reduced = None
-        result.states_before_simplify = path.getStateCount()
-        times, checks = result.step_times, result.checks_by_step
 
-        def timed(step, fn):
-            c0, t = world.checks, time.perf_counter()
-            out = fn()
-            times[step] = times.get(step, 0.0) + time.perf_counter() - t
-            checks[step] = checks.get(step, 0) + world.checks - c0
-            return out
+def _finish(world, setup, path, result: Plan, name, simplify, min_states, time_limit, resolution, verify_resolution,
+            start_q, goals, depth, checks0) -> Plan:
+    """Simplify an exact OMPL solution as the thesis did, re-check it densely (falling back to less
+    simplified paths, then repairing segments), interpolate to ``min_states`` and fill ``result``."""
+    ss = setup.ss
+    dim = world.robot.dof
+    raw = og.PathGeometric(path)
+    reduced = None
+    result.states_before_simplify = path.getStateCount()
+    times, checks = result.step_times, result.checks_by_step
 
-        if simplify in (True, "thesis"):
-            simplifier = og.PathSimplifier(setup.si)
-            timed("reduceVertices", lambda: simplifier.reduceVertices(path))
-            timed("collapseCloseVertices", lambda: simplifier.collapseCloseVertices(path))
-            reduced = og.PathGeometric(path)
-            timed("smoothBSpline", lambda: simplifier.smoothBSpline(path))
-            del simplifier
-            result.simplified = "thesis: " + " + ".join(SIMPLIFY_STEPS)
-        elif simplify == "ompl" and ss.haveExactSolutionPath():
-            timed("simplifySolution", lambda: ss.simplifySolution())
-            path = ss.getSolutionPath()
-            result.simplified = "OMPL simplifySolution"
-        result.states_after_simplify = path.getStateCount()
+    def timed(step, fn):
+        c0, t = world.checks, time.perf_counter()
+        out = fn()
+        times[step] = times.get(step, 0.0) + time.perf_counter() - t
+        checks[step] = checks.get(step, 0) + world.checks - c0
+        return out
 
-        # Dense re-check; fall back to the unsmoothed path (reduced, then OMPL's raw solution), then
-        # repair segment by segment.
-        fallbacks = [(path, None)]
-        if simplify in (True, "thesis"):
-            fallbacks.append((reduced, "thesis: reduceVertices + collapseCloseVertices (smoothing rejected)"))
-        if simplify:
-            fallbacks.append((raw, "none (simplification rejected)"))
-        for k, (candidate, label) in enumerate(fallbacks):
-            P = _states(candidate, dim)
-            bad = timed("verify", lambda: _first_bad_segments(world, P, verify_resolution))
-            if k:
-                result.states_after_simplify = candidate.getStateCount()
-                result.simplified = label
-            if not bad:
-                break
-            if k + 1 < len(fallbacks):
-                result.notes.append(
-                    f"the path ({result.simplified}) failed the dense re-check on {len(bad)} segment(s); "
-                    f"using the path before that step"
-                )
-        if bad:
-            P = timed("repair", lambda: _repair(world, P, bad, name, time_limit, resolution, verify_resolution,
-                                                result, depth))
-            if P is None:
-                result.checks = world.checks - checks0
-                result.status += " (failed the dense re-check)"
-                return result
-        if len(P) < min_states:
-            interpolated = og.PathGeometric(setup.si, [setup.state(q) for q in P])
-            timed("interpolate", lambda: interpolated.interpolate(min_states))
-            P = _states(interpolated, dim)
-            del interpolated
-        del raw, reduced, path, fallbacks, candidate
-        P = _pin_ends(P, start_q, goals)
-        result.goal = P[-1].copy()
-        result.path = P
-        result.length = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
-        result.simplify_time = float(sum(times.values()))
-        result.solved = True
+    if simplify in (True, "thesis"):
+        simplifier = og.PathSimplifier(setup.si)
+        timed("reduceVertices", lambda: simplifier.reduceVertices(path))
+        timed("collapseCloseVertices", lambda: simplifier.collapseCloseVertices(path))
+        reduced = og.PathGeometric(path)
+        timed("smoothBSpline", lambda: simplifier.smoothBSpline(path))
+        del simplifier
+        result.simplified = "thesis: " + " + ".join(SIMPLIFY_STEPS)
+    elif simplify == "ompl" and ss.haveExactSolutionPath():
+        timed("simplifySolution", lambda: ss.simplifySolution())
+        path = ss.getSolutionPath()
+        result.simplified = "OMPL simplifySolution"
+    result.states_after_simplify = path.getStateCount()
+
+    # Dense re-check; fall back to the unsmoothed path (reduced, then OMPL's raw solution), then
+    # repair segment by segment.
+    fallbacks = [(path, None)]
+    if simplify in (True, "thesis"):
+        fallbacks.append((reduced, "thesis: reduceVertices + collapseCloseVertices (smoothing rejected)"))
+    if simplify:
+        fallbacks.append((raw, "none (simplification rejected)"))
+    for k, (candidate, label) in enumerate(fallbacks):
+        P = _states(candidate, dim)
+        bad = timed("verify", lambda: _first_bad_segments(world, P, verify_resolution))
+        if k:
+            result.states_after_simplify = candidate.getStateCount()
+            result.simplified = label
+        if not bad:
+            break
+        if k + 1 < len(fallbacks):
+            result.notes.append(
+                f"the path ({result.simplified}) failed the dense re-check on {len(bad)} segment(s); "
+                f"using the path before that step"
+            )
+    if bad:
+        P = timed("repair", lambda: _repair(world, P, bad, name, time_limit, resolution, verify_resolution,
+                                            result, depth))
+        if P is None:
+            result.checks = world.checks - checks0
+            result.status += " (failed the dense re-check)"
+            return result
+    if len(P) < min_states:
+        interpolated = og.PathGeometric(setup.si, [setup.state(q) for q in P])
+        timed("interpolate", lambda: interpolated.interpolate(min_states))
+        P = _states(interpolated, dim)
+        del interpolated
+    del raw, reduced, path, fallbacks, candidate
+    P = _pin_ends(P, start_q, goals)
+    result.goal = P[-1].copy()
+    result.path = P
+    result.length = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+    result.simplify_time = float(sum(times.values()))
+    result.solved = True
+    result.checks = world.checks - checks0
+    return result
+
+
+def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify, min_states, resolution, optimize,
+                        verify_resolution, planner_params, sampler: Sampler) -> Plan:
+    """MPNet-style: waypoints drawn from ``sampler`` between start and goal, consecutive ones joined by
+    RRTConnect sub-queries, the chain simplified like any solution; if a sub-query fails, plain
+    ``name`` with the time that is left."""
+    t0, checks0 = time.perf_counter(), world.checks
+    stats = SamplerStats()
+    goal = goals[0]
+    chain = [start_q, *waypoints(world, sampler, start_q, goal, stats), goal]
+    pieces, failed = [start_q[None, :]], None
+    for k, (a, b) in enumerate(zip(chain[:-1], chain[1:])):
+        left = time_limit - (time.perf_counter() - t0)
+        if left <= 0:
+            failed = f"time ran out at sub-query {k + 1} of {len(chain) - 1}"
+            break
+        sub = _solve(world, a, [b], "RRTConnect", min(left, max(0.05, time_limit / len(chain))),
+                     None if seed is None else seed + k, False, 2, resolution, False, verify_resolution, {})
+        if not sub.solved:
+            failed = f"sub-query {k + 1} of {len(chain) - 1} ({sub.status})"
+            break
+        pieces.append(sub.path[1:])
+    elapsed = time.perf_counter() - t0
+    if failed is not None:
+        left = max(time_limit - elapsed, 1e-3)
+        result = _solve(world, start_q, goals, name, left, seed, simplify, min_states, resolution, optimize,
+                        verify_resolution, planner_params)
+        result.planning_time += elapsed
         result.checks = world.checks - checks0
+        result.checks_by_step["planning"] = result.checks_by_step.get("planning", 0) + (result.checks - sum(
+            result.checks_by_step.values()))
+        result.sampler_calls = stats.drawn
+        result.seeding = f"{len(chain) - 2} waypoints; {failed} failed, fell back to plain {name}"
         return result
+    setup = make_setup(world, resolution, optimize=False)
+    try:
+        states = np.concatenate(pieces)
+        path = og.PathGeometric(setup.si, [setup.state(q) for q in states])
+        result = Plan(
+            path=np.zeros((0, world.robot.dof)), solved=False, exact=True, status="Exact solution", planner=name,
+            planning_time=elapsed, resolution=resolution, resolution_fraction=setup.fraction,
+            verify_resolution=verify_resolution, seed=seed, time_limit=time_limit, start=start_q.copy(),
+            goal=goal.copy(), sampler_calls=stats.drawn,
+            seeding=f"{len(chain) - 2} waypoints joined by RRTConnect sub-queries",
+        )
+        result.checks_by_step["planning"] = world.checks - checks0
+        return _finish(world, setup, path, result, name, simplify, min_states, time_limit, resolution,
+                       verify_resolution, start_q, [goal], 0, checks0)
     finally:
         setup.release()
 

@@ -1,0 +1,132 @@
+"""Where a sampler (learned, policy-based, uniform) enters OMPL 2.0.1 from Python.
+
+A *sampler* is any object with ``draw(n) -> (n, dof)`` joint configurations (rad; they need not be
+valid). Two routes, because the bindings let a Python sampler into some planners only
+(``../shared/reference/ompl-python.md``):
+
+* ``SAMPLER_PLANNERS`` (PRM, PRMstar, BKPIECE1) call a ``ValidStateSampler``: ``ValidSampler`` serves
+  them the sampler's configurations, drawn in batches (``solve()`` holds the GIL, so one network call
+  must serve many requests), keeping the first valid one. ``sampleNear`` (BKPIECE1) takes a drawn
+  configuration within the requested distance when one is at hand, else a Gaussian step.
+* Every other planner: waypoints. Valid drawn configurations are ordered from start to goal and
+  consecutive ones joined by short RRTConnect sub-queries (MPNet-style); when a sub-query fails, the
+  query falls back to plain planning with the remaining time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from ompl import base as ob
+
+#: Planners that call a ValidStateSampler in OMPL 2.0.1 (measured; see the reference).
+SAMPLER_PLANNERS = ("PRM", "PRMstar", "BKPIECE1")
+
+
+class Sampler(Protocol):
+    """Anything that proposes joint configurations."""
+
+    def draw(self, n: int) -> np.ndarray:  # (n, dof) rad
+        ...
+
+
+@dataclass
+class SamplerStats:
+    """What the sampler did for one query: configurations drawn from it, valid ones handed to OMPL,
+    OMPL's requests (``sample``/``sampleNear`` calls)."""
+
+    drawn: int = 0
+    served: int = 0
+    requests: int = 0
+    notes: list[str] = field(default_factory=list)
+
+
+class ValidSampler(ob.ValidStateSampler):
+    """OMPL ValidStateSampler over a Python sampler; ``stats`` counts its work."""
+
+    def __init__(self, si, world, sampler: Sampler, stats: SamplerStats, seed: int = 0, batch: int = 64,
+                 attempts: int = 4):
+        super().__init__(si)
+        self._world, self._sampler, self.stats = world, sampler, stats
+        self._batch, self._attempts = batch, attempts
+        self._buffer = np.empty((0, world.robot.dof))
+        self._rng = np.random.default_rng(seed)
+        self._n = world.robot.dof
+
+    def _next(self) -> np.ndarray:
+        if len(self._buffer) == 0:
+            self._buffer = np.asarray(self._sampler.draw(self._batch), dtype=float)
+            self.stats.drawn += len(self._buffer)
+        q, self._buffer = self._buffer[0], self._buffer[1:]
+        return q
+
+    def _put(self, state, q) -> bool:
+        state[0:self._n] = [float(v) for v in q]
+        self.stats.served += 1
+        return True
+
+    def sample(self, state) -> bool:
+        self.stats.requests += 1
+        for _ in range(self._attempts * self._batch):
+            q = self._next()
+            if self._world.is_valid_unchecked(q.tolist()):
+                return self._put(state, q)
+        return False
+
+    def sampleNear(self, state, near, distance) -> bool:
+        self.stats.requests += 1
+        centre = np.array(near[0:self._n], dtype=float)
+        if len(self._buffer) == 0:
+            self._next()  # refills the buffer (and drops one configuration)
+        close = np.flatnonzero(np.linalg.norm(self._buffer - centre, axis=1) <= distance)
+        for i in close:
+            q = self._buffer[i]
+            if self._world.is_valid_unchecked(q.tolist()):
+                self._buffer = np.delete(self._buffer, i, axis=0)
+                return self._put(state, q)
+        step = distance / np.sqrt(self._n)
+        for _ in range(self._attempts):
+            q = centre + self._rng.normal(0.0, step, self._n)
+            if self._world.is_valid_unchecked(q.tolist()):  # outside the limits is invalid
+                return self._put(state, q)
+        return False
+
+
+def install(setup, world, sampler: Sampler, stats: SamplerStats, seed: int = 0) -> list:
+    """Make ``setup``'s planners sample from ``sampler``. Returns the list that keeps the Python
+    samplers alive; clear it (and release the setup) after solving."""
+    alive: list = []
+
+    def allocate(si):
+        s = ValidSampler(si, world, sampler, stats, seed=seed + len(alive))
+        alive.append(s)
+        return s
+
+    setup.si.setValidStateSamplerAllocator(allocate)
+    return alive
+
+
+def waypoints(world, sampler: Sampler, start: np.ndarray, goal: np.ndarray, stats: SamplerStats,
+              draws: int = 256, count: int = 4) -> list[np.ndarray]:
+    """Up to ``count`` valid configurations from ``draws`` drawn ones, ordered from start to goal by
+    their projection on the start-goal segment, one per equal slice of it (the one nearest the
+    segment's line in each slice, so the chain stays short)."""
+    drawn = np.asarray(sampler.draw(draws), dtype=float)
+    stats.drawn += len(drawn)
+    valid = np.array([q for q in drawn if world.is_valid_unchecked(q.tolist())]).reshape(-1, len(start))
+    if len(valid) == 0:
+        return []
+    axis = goal - start
+    length2 = float(axis @ axis)
+    t = (valid - start) @ axis / length2
+    off = np.linalg.norm(valid - start - np.outer(t, axis), axis=1)
+    chosen = []
+    for k in range(count):
+        lo, hi = k / count, (k + 1) / count
+        inside = np.flatnonzero((t > lo) & (t <= hi) & (t < 1.0))
+        if len(inside):
+            chosen.append(valid[inside[np.argmin(off[inside])]])
+    stats.served += len(chosen)
+    return chosen

@@ -1,0 +1,86 @@
+"""Samplers inside OMPL: the ValidStateSampler route (PRM, PRMstar, BKPIECE1) and waypoints."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from planners import plan
+from planners.seeding import SAMPLER_PLANNERS, SamplerStats, waypoints
+
+START = np.array([-math.pi, 0, 0, 0, 0, 0])
+GOAL = np.array([math.pi, 0, 0, 0, 0, 0])
+
+
+class Recorded:
+    """A uniform sampler that counts what it was asked for."""
+
+    def __init__(self, robot, seed: int = 0):
+        self.robot, self.rng, self.asked = robot, np.random.default_rng(seed), 0
+
+    def draw(self, n: int) -> np.ndarray:
+        self.asked += n
+        return self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
+
+
+class Folded:
+    """Proposes configurations near the fold that passes the pillars (a stand-in for a good model)."""
+
+    def __init__(self, seed: int = 0):
+        self.rng = np.random.default_rng(seed)
+
+    def draw(self, n: int) -> np.ndarray:
+        q = np.zeros((n, 6))
+        q[:, 0] = self.rng.uniform(-math.pi, math.pi, n)
+        q[:, 2] = self.rng.normal(-1.5, 0.1, n)
+        return q
+
+
+def _dense_ok(world, path):
+    return all(world.motion_valid(a, b, resolution=math.radians(0.2)) for a, b in zip(path[:-1], path[1:]))
+
+
+@pytest.mark.parametrize("planner", SAMPLER_PLANNERS)
+def test_the_sampler_is_called_inside_ompl(make_world, robot, planner):
+    world = make_world("benchmark")
+    sampler = Recorded(robot)
+    result = plan(world, START, GOAL, planner=planner, time_limit=5.0, seed=3, sampler=sampler)
+    assert result.solved and _dense_ok(world, result.path)
+    assert sampler.asked > 0 and result.sampler_calls == sampler.asked
+    np.testing.assert_array_equal(result.path[0], START)
+    np.testing.assert_array_equal(result.path[-1], GOAL)
+
+
+def test_waypoints_join_rrtconnect_subqueries(make_world):
+    world = make_world("benchmark")
+    result = plan(world, START, GOAL, planner="RRTConnect", time_limit=5.0, seed=2, sampler=Folded())
+    assert result.solved and _dense_ok(world, result.path)
+    assert "waypoints joined by RRTConnect sub-queries" in result.seeding
+    assert result.sampler_calls > 0
+
+
+def test_waypoints_are_valid_and_ordered(make_world):
+    world = make_world("benchmark")
+    chosen = waypoints(world, Folded(1), START, GOAL, SamplerStats(), draws=200, count=4)
+    assert 1 <= len(chosen) <= 4
+    assert all(world.is_valid(q) for q in chosen)
+    progress = [(q - START) @ (GOAL - START) for q in chosen]
+    assert progress == sorted(progress)
+
+
+def test_useless_waypoints_fall_back_to_plain_planning(make_world):
+    class Walled:
+        def draw(self, n):
+            return np.tile(np.radians([90, 0, 0, 0, 0, 0]), (n, 1))  # always inside the left pillar
+
+    world = make_world("benchmark")
+    result = plan(world, START, GOAL, planner="RRTConnect", time_limit=5.0, seed=2, sampler=Walled())
+    assert result.solved and _dense_ok(world, result.path)
+    assert "0 waypoints" in result.seeding or "fell back" in result.seeding
+
+
+def test_a_sampler_without_draw_is_refused(make_world):
+    with pytest.raises(ValueError, match="draw"):
+        plan(make_world("benchmark"), START, GOAL, sampler=object())
