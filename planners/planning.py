@@ -90,6 +90,7 @@ class Plan:
     params: dict[str, str] = field(default_factory=dict)
     sampler_calls: int = 0
     seeding: str = ""
+    length_before_simplify: float = math.nan
 
     def report(self) -> str:
         """A few lines for people: outcome, times, checks, states, length."""
@@ -257,6 +258,11 @@ def _straight_segment(setup, start_q, goals):
     return None
 
 
+def _length(P: np.ndarray) -> float:
+    """Joint-space length (rad): the sum of the Euclidean segment lengths."""
+    return float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+
+
 def _first_bad_segments(world, P: np.ndarray, step: float) -> list[int]:
     return [i for i in range(len(P) - 1) if not world.motion_valid(P[i], P[i + 1], step)]
 
@@ -335,6 +341,7 @@ def _finish(world, setup, path, result: Plan, name, simplify, min_states, time_l
     raw = og.PathGeometric(path)
     reduced = None
     result.states_before_simplify = path.getStateCount()
+    result.length_before_simplify = _length(_states(raw, dim))
     times, checks = result.step_times, result.checks_by_step
 
     def timed(step, fn):
@@ -394,7 +401,7 @@ def _finish(world, setup, path, result: Plan, name, simplify, min_states, time_l
     P = _pin_ends(P, start_q, goals)
     result.goal = P[-1].copy()
     result.path = P
-    result.length = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+    result.length = _length(P)
     result.simplify_time = float(sum(times.values()))
     result.solved = True
     result.checks = world.checks - checks0

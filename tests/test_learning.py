@@ -193,3 +193,49 @@ def test_dataset_on_a_local_ray_matches_the_process_pool(tmp_path, tiny_dataset)
     make_dataset(folder, DatasetConfig(family="pillars", problems=6, seed=0, time_limit=1.0), ray_address="local",
                  progress=False)
     assert dataset_hash(folder) == dataset_hash(tiny_dataset)
+
+
+def test_compare_runs_every_method_on_the_same_held_out_problems(trained):
+    from learning.compare import compare, table
+
+    sampler = trained[0].sampler
+    rows, problems = compare("pillars", 2, 1, 2.0, learned=sampler, classical=("RRTConnect",), progress=False)
+    assert [r.method for r in rows] == ["RRTConnect", "CVAE-PRM", "CVAE+RRTConnect"]
+    assert all(p.scene_seed >= scene_seed(1, "eval", 0) for p in problems)
+    for row in rows:
+        assert row.problems == len(problems) == 2
+    cvae = {r.method: r for r in rows}
+    assert all(o.sampler_calls > 0 for o in cvae["CVAE-PRM"].outcomes)  # really called inside OMPL
+    assert "CVAE-PRM" in table(rows)
+    # Same seeds, same comparison (RRTConnect-based methods are deterministic given the seed).
+    again, _ = compare("pillars", 2, 1, 2.0, learned=sampler, classical=("RRTConnect",), progress=False)
+    for a, b in zip(rows, again):
+        if a.method != "CVAE-PRM":  # PRM grows its roadmap in a helper thread: not bit-reproducible
+            assert [o.checks for o in a.outcomes] == [o.checks for o in b.outcomes]
+            assert [o.solved for o in a.outcomes] == [o.solved for o in b.outcomes]
+
+
+def test_compare_refuses_a_sampler_trained_on_the_held_out_scenes(trained):
+    from learning.compare import compare
+
+    sampler = trained[0].sampler
+    cheat = LearnedSampler(sampler.model, sampler.robot, sampler.grid, sampler.dataset_hash,
+                           (scene_seed(1, "eval", 0), scene_seed(1, "eval", 100)))
+    with pytest.raises(ValueError, match="overlap the held-out"):
+        compare("pillars", 2, 1, 1.0, learned=cheat, classical=(), progress=False)
+
+
+def test_seeded_paths_are_collision_free(trained, robot):
+    from learning.compare import held_out_problems
+    from planners import plan
+
+    sampler = trained[0].sampler
+    with World(robot) as world:
+        for problem in held_out_problems("pillars", 2, 2, world):
+            world.set_scene(problem.scene())
+            for planner, lam in (("PRM", 0.5), ("RRTConnect", 1.0)):
+                mixed = MixedSampler(sampler, problem.start, problem.goal, world.scene, lam=lam, seed=1)
+                result = plan(world, problem.start, problem.goal, planner=planner, time_limit=3.0, seed=1, sampler=mixed)
+                if result.solved:
+                    for a, b in zip(result.path[:-1], result.path[1:]):
+                        assert world.motion_valid(a, b, resolution=np.radians(0.2))

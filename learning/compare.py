@@ -1,0 +1,230 @@
+"""Learned against classical planning on held-out problems (the field's protocol, see
+``../shared/reference/learning.md``): the same problems for every method, in scenes whose seeds come
+from the evaluation range, never seen in training.
+
+Per method: success rate within the time limit, planning time median and p95 (wall clock of the whole
+query: sampler set-up, network inference, policy rollout and post-processing included), validity checks
+to the first solution (machine-independent), path length before and after simplification, and how many
+configurations the learned sampler served (``sampler_calls``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from envs import Robot, World
+from learning.cvae import LearnedSampler, MixedSampler
+from learning.policy import Policy, RolloutSampler
+from learning.problems import Problem, make_problem, scene_seed
+from planners import plan
+
+CLASSICAL = ("PRM", "BKPIECE1", "RRTConnect", "BITstar")
+#: Share of CVAE samples in the PRM's sampler (Ichter et al. used 0.5 too).
+LAMBDA = 0.5
+
+
+@dataclass
+class Outcome:
+    """One method on one problem."""
+
+    method: str
+    problem: int
+    solved: bool
+    seconds: float
+    checks: int
+    length_before: float
+    length_after: float
+    sampler_calls: int
+    note: str = ""
+
+
+@dataclass
+class Row:
+    """A method's aggregate over the problems (times in s, lengths in rad; NaN where nothing solved)."""
+
+    method: str
+    problems: int
+    success_rate: float
+    time_median: float
+    time_p95: float
+    checks_median: float
+    length_before_median: float
+    length_after_median: float
+    sampler_calls_mean: float
+    outcomes: list[Outcome] = field(default_factory=list, repr=False)
+
+
+def held_out_problems(family: str, count: int, seed: int, world: World, max_scenes: int | None = None) -> list[Problem]:
+    """``count`` blocked problems in evaluation-range scenes of ``family`` (scenes without a blocked
+    query are skipped; at most ``max_scenes`` scenes are tried, default 4 x count)."""
+    problems: list[Problem] = []
+    for i in range(max_scenes or 4 * count):
+        if len(problems) == count:
+            break
+        problem = make_problem(family, scene_seed(seed, "eval", i), world)
+        if problem is not None:
+            problems.append(problem)
+    return problems
+
+
+Method = Callable[[World, Problem, int, float], "tuple[object, str]"]
+
+
+def _classical(name: str) -> Method:
+    def run(world, problem, seed, time_limit):
+        return plan(world, problem.start, problem.goal, planner=name, time_limit=time_limit, seed=seed), ""
+
+    return run
+
+
+def _cvae(learned: LearnedSampler, planner: str, lam: float) -> Method:
+    def run(world, problem, seed, time_limit):
+        sampler = MixedSampler(learned, problem.start, problem.goal, world.scene, lam=lam, seed=seed)
+        return plan(world, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed,
+                    sampler=sampler), ""
+
+    return run
+
+
+def _policy(policy: Policy) -> Method:
+    def run(world, problem, seed, time_limit):
+        t0 = time.perf_counter()
+        rollout = policy.rollout(world.scene, problem.start, problem.goal)
+        left = max(time_limit - (time.perf_counter() - t0), 1e-3)
+        sampler = RolloutSampler(rollout, world.robot, lam=1.0, seed=seed)
+        note = "rollout reached the goal" if rollout.is_path else "rollout states seed the waypoints"
+        return plan(world, problem.start, problem.goal, planner="RRTConnect", time_limit=left, seed=seed,
+                    sampler=sampler), note
+
+    return run
+
+
+def methods(learned: LearnedSampler | None, policy: Policy | None, classical=CLASSICAL) -> dict[str, Method]:
+    """The compared methods by name."""
+    out = {name: _classical(name) for name in classical}
+    if learned is not None:
+        out["CVAE-PRM"] = _cvae(learned, "PRM", LAMBDA)
+        out["CVAE+RRTConnect"] = _cvae(learned, "RRTConnect", 1.0)
+    if policy is not None:
+        out["policy+RRTConnect"] = _policy(policy)
+    return out
+
+
+def compare(
+    family: str,
+    problems: int,
+    seed: int,
+    time_limit: float,
+    learned: LearnedSampler | None = None,
+    policy: Policy | None = None,
+    robot: Robot | None = None,
+    classical=CLASSICAL,
+    progress: bool = True,
+) -> tuple[list[Row], list[Problem]]:
+    """Run every method on the same held-out problems; returns the rows and the problems."""
+    robot = robot or Robot.load()
+    if learned is not None:
+        lo, hi = learned.train_scene_seeds
+        first, last = scene_seed(seed, "eval", 0), scene_seed(seed, "eval", 4 * problems)
+        if lo < last and first < hi:
+            raise ValueError(f"the sampler was trained on scene seeds [{lo}, {hi}), which overlap the held-out "
+                             f"seeds [{first}, {last}); pick another --seed")
+    from tqdm import tqdm
+
+    with World(robot) as world:
+        chosen = held_out_problems(family, problems, seed, world)
+        if not chosen:
+            raise ValueError(f"no blocked problem found in {4 * problems} held-out {family!r} scenes")
+        table = methods(learned, policy, classical)
+        outcomes: dict[str, list[Outcome]] = {name: [] for name in table}
+        bar = tqdm(total=len(chosen) * len(table), desc="compare", unit="run", disable=not progress)
+        for k, problem in enumerate(chosen):
+            world.set_scene(problem.scene())
+            for name, run in table.items():
+                checks0, t0 = world.checks, time.perf_counter()
+                result, note = run(world, problem, k + 1, time_limit)
+                seconds = time.perf_counter() - t0
+                outcomes[name].append(Outcome(
+                    method=name, problem=k, solved=bool(result.solved), seconds=seconds,
+                    checks=int(result.checks_by_step.get("planning", world.checks - checks0)),
+                    length_before=float(result.length_before_simplify), length_after=float(result.length),
+                    sampler_calls=int(result.sampler_calls), note=note,
+                ))
+                bar.update(1)
+        bar.close()
+    return [_row(name, runs) for name, runs in outcomes.items()], chosen
+
+
+def _row(name: str, runs: list[Outcome]) -> Row:
+    solved = [r for r in runs if r.solved]
+
+    def median(values):
+        return float(np.median(values)) if len(values) else float("nan")
+
+    return Row(
+        method=name, problems=len(runs), success_rate=len(solved) / len(runs),
+        time_median=median([r.seconds for r in runs]),
+        time_p95=float(np.percentile([r.seconds for r in runs], 95)),
+        checks_median=median([r.checks for r in solved]),
+        length_before_median=median([r.length_before for r in solved]),
+        length_after_median=median([r.length_after for r in solved]),
+        sampler_calls_mean=float(np.mean([r.sampler_calls for r in runs])),
+        outcomes=runs,
+    )
+
+
+def table(rows: list[Row]) -> str:
+    """The comparison as a fixed-width text table."""
+    lines = [f"{'method':<18}{'success':>8}{'t med s':>9}{'t p95 s':>9}{'checks':>9}{'len raw':>9}{'len simp':>9}{'sampler':>9}"]
+    for r in rows:
+        lines.append(
+            f"{r.method:<18}{r.success_rate:>8.0%}{r.time_median:>9.3f}{r.time_p95:>9.3f}{r.checks_median:>9.0f}"
+            f"{r.length_before_median:>9.2f}{r.length_after_median:>9.2f}{r.sampler_calls_mean:>9.0f}"
+        )
+    return "\n".join(lines)
+
+
+def to_json(rows: list[Row], problems: list[Problem], settings: dict) -> dict:
+    """Everything needed to read the comparison later: settings, the problems, rows and outcomes."""
+    return {
+        "settings": settings,
+        "problems": [{"family": p.family, "scene_seed": p.scene_seed, "start": p.start.tolist(), "goal": p.goal.tolist()}
+                     for p in problems],
+        "rows": [{**{k: v for k, v in asdict(r).items() if k != "outcomes"},
+                  "outcomes": [asdict(o) for o in r.outcomes]} for r in rows],
+    }
+
+
+def plot(rows: list[Row], path: str) -> str:
+    """Success rate and planning-time box plot per method (PNG, written atomically)."""
+    import os
+    import tempfile
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    names = [r.method for r in rows]
+    ax1.bar(names, [r.success_rate for r in rows], color="tab:blue")
+    ax1.set_ylim(0, 1.05)
+    ax1.set_ylabel("success rate")
+    ax2.boxplot([[o.seconds for o in r.outcomes] for r in rows], tick_labels=names)
+    ax2.set_yscale("log")
+    ax2.set_ylabel("planning time per query, s (log)")
+    for ax in (ax1, ax2):
+        ax.tick_params(axis="x", rotation=30)
+    fig.tight_layout()
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".png")
+    os.close(fd)
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path

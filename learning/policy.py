@@ -1,0 +1,128 @@
+"""RL seeding: roll out a stable-baselines3 policy (from ``scripts/train_policy.py``) in the reach env
+from a start toward a goal, in the planner's scene. A rollout that reaches the goal validly is the
+path (re-checked densely); otherwise its states seed the planner (``RolloutSampler``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from envs import Robot, World
+from scenes import Scene
+
+#: Joint step (rad) at which a rollout's steps are re-checked before it may be a path.
+RECHECK_RESOLUTION = np.radians(0.2)
+
+
+class PolicyFileError(ValueError):
+    """A policy file is missing, corrupt, or was trained for another robot or observation layout."""
+
+
+@dataclass
+class Rollout:
+    """The configurations visited (T, 6) rad, whether the goal tolerance was reached, and whether
+    every step (and the final step onto the goal itself) is collision-free when re-checked densely."""
+
+    states: np.ndarray
+    reached: bool
+    valid: bool
+    steps: int
+
+    @property
+    def is_path(self) -> bool:
+        """A rollout that can be used as it is: it reached the goal and every step is valid."""
+        return self.reached and self.valid
+
+
+class Policy:
+    """A trained SB3 policy with the env settings it was trained with (``<model>.json`` beside the
+    ``.zip`` when ``train_policy.py`` wrote one)."""
+
+    def __init__(self, path: str | os.PathLike, robot: Robot):
+        path = Path(path)
+        if not path.is_file():
+            raise PolicyFileError(f"{path}: policy file does not exist")
+        if not zipfile.is_zipfile(path):
+            raise PolicyFileError(f"{path}: not a stable-baselines3 model (.zip) file")
+        from stable_baselines3 import PPO, SAC
+
+        self.model = None
+        for algo in (PPO, SAC):
+            try:
+                self.model = algo.load(str(path), device="cpu")
+                break
+            except Exception:  # the other algorithm, or a broken archive
+                continue
+        if self.model is None:
+            raise PolicyFileError(f"{path}: cannot be read as a PPO or SAC model")
+        settings = path.with_suffix(".json")
+        self.env_kwargs: dict = json.loads(settings.read_text()).get("env_kwargs", {}) if settings.is_file() else {}
+        self.robot = robot
+        self.path = path
+        from gymnasium import spaces
+
+        self.flat = not isinstance(self.model.observation_space, spaces.Dict)
+
+    def rollout(self, scene: Scene, start, goal, max_steps: int = 200) -> Rollout:
+        """Run the policy deterministically from ``start`` toward ``goal`` (rad) in ``scene``."""
+        from envs.reach import IRB140ReachEnv, IRB140ReachFlatEnv
+
+        kwargs = {k: v for k, v in self.env_kwargs.items() if k not in ("scene", "family", "render_mode")}
+        env_class = IRB140ReachFlatEnv if self.flat else IRB140ReachEnv
+        env = env_class(scene=scene, robot=self.robot, **kwargs)
+        try:
+            if env.observation_space != self.model.observation_space:
+                raise PolicyFileError(
+                    f"{self.path}: trained on observations {self.model.observation_space}, the env gives "
+                    f"{env.observation_space} (another robot or env settings?)"
+                )
+            obs, _ = env.reset(seed=0, options={"start": np.asarray(start, float), "goal": np.asarray(goal, float)})
+            states = [env.unwrapped.start]
+            reached, steps = False, 0
+            for steps in range(1, max_steps + 1):
+                action, _ = self.model.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, info = env.step(action)
+                states.append(env.unwrapped.start)
+                if info.get("is_success"):
+                    reached = True
+                    break
+                if terminated or truncated:
+                    break
+            states = np.array(states)
+            if reached and np.any(states[-1] != goal):
+                states = np.vstack([states, np.asarray(goal, float)])
+            valid = _steps_valid(env.unwrapped.world, states)
+        finally:
+            env.close()
+        return Rollout(states=states, reached=reached, valid=valid, steps=steps)
+
+
+def _steps_valid(world: World, states: np.ndarray) -> bool:
+    return all(world.motion_valid(a, b, RECHECK_RESOLUTION) for a, b in zip(states[:-1], states[1:]))
+
+
+class RolloutSampler:
+    """Serves a rollout's states as samples (with a Gaussian spread of ``sigma`` rad, so a planner
+    sees configurations around the rollout), mixed with uniform ones at rate ``1 - lam``."""
+
+    def __init__(self, rollout: Rollout, robot: Robot, lam: float = 0.5, sigma: float = 0.15, seed: int = 0):
+        self.states, self.robot, self.lam, self.sigma = rollout.states, robot, float(lam), float(sigma)
+        self.rng = np.random.default_rng(seed)
+        self.calls = 0
+
+    def draw(self, n: int) -> np.ndarray:
+        """``n`` configurations (n, dof) rad inside the joint limits (points outside are redrawn
+        uniformly, not clipped)."""
+        self.calls += 1
+        picks = self.states[self.rng.integers(0, len(self.states), n)]
+        q = picks + self.rng.normal(0.0, self.sigma, picks.shape)
+        uniform = self.rng.uniform(self.robot.lower, self.robot.upper, q.shape)
+        use_uniform = (self.rng.random(n) >= self.lam) | np.any((q < self.robot.lower) | (q > self.robot.upper), axis=1)
+        q[use_uniform] = uniform[use_uniform]
+        return q

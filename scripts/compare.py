@@ -1,0 +1,58 @@
+#!/usr/bin/env python
+"""Learned against classical planning on held-out problems of one scene family.
+
+    python scripts/compare.py --family pillars --sampler models/pillars/sampler.pt \\
+        [--policy models/policy/model.zip] --problems 20 --seed 1 --time 2 --json out/compare.json
+
+Classical: uniform PRM, BKPIECE1, RRTConnect, BIT*. Learned: CVAE-PRM (lambda = 0.5), CVAE waypoints +
+RRTConnect, and policy-seeded RRTConnect (with --policy). The same problems for every method, from
+scene seeds of the evaluation range. Prints a table and writes JSON and a plot (PNG beside the JSON).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _cli import fail, write_json  # noqa: E402
+
+from envs import Robot  # noqa: E402
+from learning.compare import CLASSICAL, compare, plot, table, to_json  # noqa: E402
+from learning.cvae import LearnedSampler, SamplerFileError  # noqa: E402
+from learning.policy import Policy, PolicyFileError  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--family", required=True)
+    parser.add_argument("--sampler", default=None, help="sampler model (.pt) from train_sampler.py")
+    parser.add_argument("--policy", default=None, help="SB3 policy (.zip) from train_policy.py")
+    parser.add_argument("--problems", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=1, help="held-out problem seed")
+    parser.add_argument("--time", type=float, default=2.0, help="time limit per query, s")
+    parser.add_argument("--planners", default=",".join(CLASSICAL), help="classical planners to compare")
+    parser.add_argument("--json", required=True, help="JSON file to write (the plot goes beside it)")
+    args = parser.parse_args()
+    if args.problems < 1 or not args.time > 0:
+        fail("--problems must be at least 1 and --time positive")
+    robot = Robot.load()
+    try:
+        learned = LearnedSampler.load(args.sampler, robot) if args.sampler else None
+        policy = Policy(args.policy, robot) if args.policy else None
+        rows, problems = compare(args.family, args.problems, args.seed, args.time, learned, policy, robot,
+                                 classical=tuple(p for p in args.planners.split(",") if p))
+    except (ValueError, SamplerFileError, PolicyFileError) as exc:
+        fail(str(exc))
+    print(table(rows))
+    settings = {k: getattr(args, k) for k in ("family", "sampler", "policy", "problems", "seed", "time")}
+    write_json(args.json, to_json(rows, problems, settings))
+    picture = plot(rows, os.path.splitext(args.json)[0] + ".png")
+    print(f"wrote {args.json} and {picture}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
