@@ -98,13 +98,21 @@ def plan_parser() -> argparse.ArgumentParser:
                         help="planner parameter by OMPL's name, e.g. range=1.0 (repeatable)")
     parser.add_argument("--out", default="validPath.csv", help="output path CSV (default validPath.csv)")
     parser.add_argument("--verbose", action="store_true", help="show OMPL's info messages")
+    seeds = parser.add_mutually_exclusive_group()
+    seeds.add_argument("--sampler", metavar="MODEL.pt", help="seed the planner with a learned sampler (train_sampler.py)")
+    seeds.add_argument("--policy", metavar="MODEL.zip", help="seed the planner with an RL policy (train_policy.py)")
+    parser.add_argument("--lam", type=float, default=0.5,
+                        help="share of learned samples for PRM/PRMstar/BKPIECE1 with --sampler/--policy (default 0.5)")
     return parser
 
 
-def plan_main(argv=None) -> int:
-    """``scripts/plan.py``: returns the exit status (0 solved, 1 bad input or no exact solution)."""
+def plan_main(argv=None, seeder=None) -> int:
+    """``scripts/plan.py``: returns the exit status (0 solved, 1 bad input or no exact solution).
+    ``seeder(world, start, goal, planner, sampler_path, policy_path, lam, seed)`` builds the sampler for
+    ``--sampler``/``--policy`` (``learning.seeding.query_sampler``; planners cannot import learning)."""
     parser = plan_parser()
     args = parser.parse_args(argv)
+    args.seeder = seeder
     try:
         return _plan(args)
     except UserError as exc:
@@ -140,12 +148,21 @@ def _plan(args) -> int:
     params = _params(args.param)
     planners.check_planner_name(args.planner)  # before the (slower) world is built
     kw = {} if args.resolution is None else {"resolution": args.resolution}
+    seeded = args.sampler is not None or args.policy is not None
+    if seeded and goal is None:
+        raise UserError("--sampler and --policy need a joint-space --goal file, not --goal-pose")
+    if seeded and args.seeder is None:
+        raise UserError("--sampler and --policy are available through scripts/plan.py")
     world = _load_world(args)
     try:
+        sampler = None
+        if seeded:
+            sampler = args.seeder(world, start, goal, args.planner, args.sampler, args.policy, args.lam,
+                                  args.seed or 0)
         result = planners.plan(
             world, start, goal, planner=args.planner, time_limit=args.time, seed=args.seed,
             simplify=not args.no_simplify, min_states=args.min_states, goal_pose=goal_pose,
-            optimize=args.optimize, verbose=args.verbose, **kw, **params,
+            optimize=args.optimize, verbose=args.verbose, sampler=sampler, **kw, **params,
         )
     finally:
         world.close()

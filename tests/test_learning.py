@@ -239,3 +239,22 @@ def test_seeded_paths_are_collision_free(trained, robot):
                 if result.solved:
                     for a, b in zip(result.path[:-1], result.path[1:]):
                         assert world.motion_valid(a, b, resolution=np.radians(0.2))
+
+
+@pytest.mark.slow
+def test_plan_script_takes_a_sampler_and_refuses_a_corrupt_one(trained, tmp_path):
+    model = tmp_path / "sampler.pt"
+    trained[0].sampler.save(model)
+    (tmp_path / "start").write_text("-3.14159265 0 0 0 0 0\n")
+    (tmp_path / "goal").write_text("3.14159265 0 0 0 0 0\n")
+    common = [sys.executable, str(ROOT / "scripts" / "plan.py"), "--scene", "benchmark", "--start",
+              str(tmp_path / "start"), "--goal", str(tmp_path / "goal"), "--seed", "1"]
+    out = tmp_path / "validPath.csv"
+    run = subprocess.run(common + ["--planner", "PRM", "--sampler", str(model), "--out", str(out)],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "drawn from the sampler" in run.stdout and out.is_file()
+    bad = subprocess.run(common + ["--sampler", str(tmp_path / "start"), "--out", str(tmp_path / "x.csv")],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 1 and "not a readable model file" in bad.stderr and "Traceback" not in bad.stderr
+    assert not (tmp_path / "x.csv").exists()
