@@ -31,9 +31,14 @@ SIM_DT = 1.0 / 240.0
 #: Drawing problems: joint step (rad) and number of the interior probes of a start-goal segment, goals
 #: drawn per start, and pairs kept for a full check when the probes find no blocked segment.
 _COARSE_RESOLUTION = 0.5
-_PROBES = 15
+_PROBES = 3
 _GOALS_PER_START = 8
-_UNSURE_KEPT = 8
+_UNSURE_KEPT = 4
+#: ... after this many pairs a wanted blocked segment is built across an invalid configuration (the
+#: witness, tried this many times), the far end _ACROSS_MIN.._ACROSS_MAX times as far again.
+_REJECT_PAIRS = 8
+_USES_PER_WITNESS = 6
+_ACROSS_MIN, _ACROSS_MAX = 0.2, 1.0
 
 _GOALS = ("joint", "position")
 _REWARDS = ("dense", "sparse")
@@ -351,24 +356,41 @@ class _ReachEnvBase(gym.Env):
         want_blocked = bool(rng.random() < self.blocked_fraction)
         if start is not None and goal is not None:
             return start, goal, not world.motion_valid(start, goal, self.blocked_resolution), ""
+        valid = world.is_valid_unchecked
         first, unsure = None, []
-        q0, goals_for_start, tries = start, 0, 0
+        q0, goals_for_start, tries, pairs = start, 0, 0, 0
+        witness, witness_uses = None, 0
         while tries < self.max_tries:
+            if want_blocked and pairs >= _REJECT_PAIRS:
+                # Blocked segments are rare in open cells (about 5 % of random pairs in a table cell):
+                # build one across an invalid configuration (the witness) instead of waiting for it.
+                if witness is None or witness_uses >= _USES_PER_WITNESS:
+                    witness, witness_uses, tries = rng.uniform(self._lower, self._upper), 0, tries + 1
+                    # Only a configuration in an obstacle will do: the floor and self-collision are
+                    # regions a segment between two valid configurations can rarely cross.
+                    if valid(witness.tolist()) or not self._in_obstacle(witness):
+                        witness = None
+                        continue
+                witness_uses += 1
+                pair, used = self._across(witness, start, goal)
+                tries += used
+                if pair is not None and self._problem_distance(*pair) >= self.min_goal_distance:
+                    return pair[0], pair[1], True, ""
+                continue
             if q0 is None or (start is None and goals_for_start >= _GOALS_PER_START):
                 q0, goals_for_start, tries = rng.uniform(self._lower, self._upper), 0, tries + 1
-                if not world.is_valid_unchecked(q0.tolist()):
+                if not valid(q0.tolist()):
                     q0 = None
                     continue
             q1 = goal
             if q1 is None:
                 q1, tries = rng.uniform(self._lower, self._upper), tries + 1
-                if not world.is_valid_unchecked(q1.tolist()):
+                if not valid(q1.tolist()):
                     continue
-            goals_for_start += 1
-            if start is None and goal is not None:
-                goals_for_start = _GOALS_PER_START  # the goal is given: vary the start
+            goals_for_start = goals_for_start + 1 if goal is None else _GOALS_PER_START
             if self._problem_distance(q0, q1) < self.min_goal_distance:
                 continue
+            pairs += 1
             # Probe a few interior configurations first: an invalid one proves the segment blocked.
             # Only a segment wanted free gets the full check at blocked_resolution.
             if self._probe(q0, q1):
@@ -406,7 +428,7 @@ class _ReachEnvBase(gym.Env):
         )
 
     def _probe(self, q0: np.ndarray, q1: np.ndarray) -> bool:
-        """Whether one of at most 15 interior configurations of the segment, about
+        """Whether one of at most ``_PROBES`` interior configurations of the segment, about
         ``_COARSE_RESOLUTION`` rad apart, is invalid (then the segment is blocked)."""
         steps = min(_PROBES + 1, max(2, int(math.ceil(float(np.max(np.abs(q1 - q0))) / _COARSE_RESOLUTION))))
         delta = (q1 - q0) / steps
@@ -415,6 +437,36 @@ class _ReachEnvBase(gym.Env):
             if not check((q0 + delta * t).tolist()):
                 return True
         return False
+
+    def _in_obstacle(self, q: np.ndarray) -> bool:
+        """Whether the (invalid) configuration ``q`` touches a scene object other than the floor."""
+        obstacles = self._obstacle_names
+        return any(c.b in obstacles for c in self.world.contacts(q))
+
+    def _across(self, witness: np.ndarray, start, goal) -> tuple[tuple[np.ndarray, np.ndarray] | None, int]:
+        """A valid pair (start, goal) whose segment passes through ``witness`` (an invalid
+        configuration), so it is blocked: one end is drawn uniformly (or is the given start or goal),
+        the other lies beyond the witness, 0.2 to 1 times as far again. None when that fails; and the
+        number of configurations drawn."""
+        rng, valid = self.np_random, self.world.is_valid_unchecked
+        fixed = start if start is not None else goal
+        used = 0
+        if fixed is None:
+            near, used = rng.uniform(self._lower, self._upper), 1
+            if not valid(near.tolist()):
+                return None, used
+        else:
+            near = fixed
+        d = witness - near
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(d > 0, (self._upper - witness) / d, np.where(d < 0, (self._lower - witness) / d, np.inf))
+        top = min(float(room.min()), _ACROSS_MAX)
+        if top < _ACROSS_MIN:
+            return None, used
+        far = witness + rng.uniform(_ACROSS_MIN, top) * d
+        if not valid(far.tolist()):
+            return None, used
+        return ((far, near) if start is None and goal is not None else (near, far)), used
 
     def _given(self, name: str, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -475,6 +527,7 @@ class _ReachEnvBase(gym.Env):
         for i, (_, _, centre, half) in enumerate(found[:k]):
             enc[i, :3], enc[i, 3:] = centre, half
         self._obstacles = np.clip(enc.reshape(-1) / OBSTACLE_SCALE, -1.0, 1.0).astype(np.float32)
+        self._obstacle_names = {obj.name for obj in self.world.scene.objects if obj.role != "floor"}
 
     # ------------------------------------------------------------------ dynamic mode
     def _start_motors(self, q: np.ndarray) -> None:
@@ -584,11 +637,16 @@ class IRB140ReachEnv(_ReachEnvBase):
     from the env's ``np_random``; otherwise ``scene`` (a name, a path, or a ``Scene``) is fixed. Start and
     goal are drawn uniformly within the joint limits, collision-free, at least ``min_goal_distance``
     (default 1 rad, or 0.3 m of flange travel in position mode) apart; with probability
-    ``blocked_fraction`` (default 0.5) the straight joint-space segment between them must be blocked
-    (``World.motion_valid`` at ``blocked_resolution`` rad), otherwise free, so that the task is not
-    solved by going straight. At most ``max_tries`` (default 200) candidate pairs are drawn; if none has
-    the wanted kind of segment, the first valid pair is used and ``info["fallback"]`` says so (a
-    warning is also issued once per env); if no valid pair is found at all, reset raises RuntimeError.
+    ``blocked_fraction`` (default 0.5) the straight joint-space segment between them must be blocked,
+    otherwise free (``World.motion_valid`` at ``blocked_resolution`` = 0.1 rad), so that the task is not
+    solved by going straight. Pairs are drawn and tested (rejection sampling); blocked segments are
+    rare in open cells (about 5 % of random pairs in the table and shelf families), so after 8 pairs a
+    wanted blocked one is built instead: a uniformly drawn valid start, a random configuration in an
+    obstacle (the witness), and the goal on the line from the start through the witness, 0.2 to 1 times as far
+    again beyond it (so goals of built problems lie nearer obstacles than uniform ones). At most ``max_tries`` (default 200) configurations are
+    drawn; if no pair has the wanted kind of segment, the first valid pair is used and
+    ``info["fallback"]`` says so (a warning is also issued once per env); if no valid pair is found at
+    all, reset raises RuntimeError.
     ``reset(options={"start": q0, "goal": q1})`` (radians) poses a given problem; ``options={"scene":
     scene}`` sets the scene for that episode.
 

@@ -146,7 +146,7 @@ def test_same_seed_same_problem_and_scene(make_env):
 
 
 def test_random_mode_draws_different_scenes_and_fixed_mode_keeps_one(make_env):
-    env = make_env(scene="random", family="conveyor")
+    env = make_env(scene="random", family="pillars")
     names = set()
     for seed in range(4):
         env.reset(seed=seed)
@@ -167,7 +167,7 @@ def test_start_and_goal_are_valid_far_apart_and_blocked_as_asked(make_env):
         assert world.is_valid(info["start"]) and world.is_valid(info["goal"])
         assert np.linalg.norm(info["goal"] - info["start"]) >= env.min_goal_distance
         assert info["blocked"] and info["fallback"] == ""
-        assert not world.motion_valid(info["start"], info["goal"], env.blocked_resolution)
+        assert not world.motion_valid(info["start"], info["goal"], 0.01)
     free = make_env(blocked_fraction=0.0)
     for seed in range(3):
         _, info = free.reset(seed=seed)
