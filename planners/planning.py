@@ -417,6 +417,9 @@ def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify,
     stats = SamplerStats()
     goal = goals[0]
     chain = [start_q, *waypoints(world, sampler, start_q, goal, stats), goal]
+    # Checks to a solution: the waypoints' own and the sub-queries' planning; their dense re-checks
+    # count as "verify", as they do for a plain query.
+    planning_checks, verify_checks = world.checks - checks0, 0
     pieces, failed = [start_q[None, :]], None
     for k, (a, b) in enumerate(zip(chain[:-1], chain[1:])):
         left = time_limit - (time.perf_counter() - t0)
@@ -425,6 +428,8 @@ def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify,
             break
         sub = _solve(world, a, [b], "RRTConnect", min(left, max(0.05, time_limit / len(chain))),
                      None if seed is None else seed + k, False, 2, resolution, False, verify_resolution, {})
+        planning_checks += sub.checks_by_step.get("planning", 0)
+        verify_checks += sub.checks - sub.checks_by_step.get("planning", 0)
         if not sub.solved:
             failed = f"sub-query {k + 1} of {len(chain) - 1} ({sub.status})"
             break
@@ -436,8 +441,8 @@ def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify,
                         verify_resolution, planner_params)
         result.planning_time += elapsed
         result.checks = world.checks - checks0
-        result.checks_by_step["planning"] = result.checks_by_step.get("planning", 0) + (result.checks - sum(
-            result.checks_by_step.values()))
+        result.checks_by_step["planning"] = result.checks_by_step.get("planning", 0) + planning_checks
+        result.checks_by_step["verify"] = result.checks_by_step.get("verify", 0) + verify_checks
         result.sampler_calls = stats.drawn
         result.seeding = f"{len(chain) - 2} waypoints; {failed} failed, fell back to plain {name}"
         return result
@@ -452,7 +457,8 @@ def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify,
             goal=goal.copy(), sampler_calls=stats.drawn,
             seeding=f"{len(chain) - 2} waypoints joined by RRTConnect sub-queries",
         )
-        result.checks_by_step["planning"] = world.checks - checks0
+        result.checks_by_step["planning"] = planning_checks
+        result.checks_by_step["verify"] = verify_checks
         return _finish(world, setup, path, result, name, simplify, min_states, time_limit, resolution,
                        verify_resolution, start_q, [goal], 0, checks0)
     finally:
