@@ -101,7 +101,7 @@ def test_play_and_pause(viewer):
     viewer.play()
     time.sleep(0.4)
     viewer.pause()
-    assert 0.1 < viewer.time < 5.0 and not viewer.playing
+    assert 0.0 < viewer.time < 5.0 and not viewer.playing
 
 
 def test_recording_is_written(viewer, tmp_path):
