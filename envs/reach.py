@@ -28,15 +28,17 @@ POSITION_BOUND = 2.0
 #: PyBullet's default simulation time step (s), used in dynamic mode.
 SIM_DT = 1.0 / 240.0
 
-#: Drawing problems: joint step (rad) and number of the interior probes of a start-goal segment, goals
-#: drawn per start, and pairs kept for a full check when the probes find no blocked segment.
+#: Drawing problems: joint step (rad) and number of the interior probes of a start-goal segment, and
+#: goals drawn per start.
 _COARSE_RESOLUTION = 0.5
 _PROBES = 3
 _GOALS_PER_START = 8
-_UNSURE_KEPT = 4
-#: ... after this many pairs a wanted blocked segment is built across an invalid configuration (the
-#: witness, tried this many times), the far end _ACROSS_MIN.._ACROSS_MAX times as far again.
+#: ... after this many pairs a wanted blocked segment is built across a configuration in an obstacle
+#: (the witness: found among _WITNESS_BATCH random configurations whose flange or wrist lies in an
+#: obstacle's bounding box, then tried _USES_PER_WITNESS times), the far end _ACROSS_MIN.._ACROSS_MAX
+#: times as far again.
 _REJECT_PAIRS = 8
+_WITNESS_BATCH = 64
 _USES_PER_WITNESS = 6
 _ACROSS_MIN, _ACROSS_MAX = 0.2, 1.0
 
@@ -180,7 +182,6 @@ class _ReachEnvBase(gym.Env):
         self._d = 0.0
         self._warned_fallback = False
         self._viewer = None
-        self._episode_checks = 0
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -215,7 +216,6 @@ class _ReachEnvBase(gym.Env):
             self._start_motors(start)
         obs = self._observation()
         checks = self.world.checks - checks0
-        self._episode_checks = checks
         distance = self._d = float(self._distance(self._achieved[None], self._desired[None])[0])
         info = {
             "is_success": bool(distance < self.goal_tolerance),
@@ -278,7 +278,6 @@ class _ReachEnvBase(gym.Env):
                 + self.success_bonus * np.float64(success)
             )
         checks = world.checks - checks0
-        self._episode_checks += checks
         info = {
             "is_success": success,
             "collision": collision,
@@ -338,13 +337,13 @@ class _ReachEnvBase(gym.Env):
 
     # ------------------------------------------------------------------ problems
     @property
-    def start(self) -> np.ndarray:
-        """The current configuration (rad)."""
+    def configuration(self) -> np.ndarray:
+        """The arm's current joint configuration (rad), shape (6,)."""
         return self._q.copy()
 
     @property
-    def goal(self) -> np.ndarray:
-        """The goal configuration of the episode (rad); in goal-position mode, one that reaches it."""
+    def goal_configuration(self) -> np.ndarray:
+        """The episode's goal configuration (rad); in goal-position mode, one that reaches the goal."""
         return self._goal_q.copy()
 
     def _draw_problem(self, start, goal) -> tuple[np.ndarray, np.ndarray, bool, str]:
@@ -357,7 +356,7 @@ class _ReachEnvBase(gym.Env):
         if start is not None and goal is not None:
             return start, goal, not world.motion_valid(start, goal, self.blocked_resolution), ""
         valid = world.is_valid_unchecked
-        first, unsure = None, []
+        first = None
         q0, goals_for_start, tries, pairs = start, 0, 0, 0
         witness, witness_uses = None, 0
         while tries < self.max_tries:
@@ -365,11 +364,9 @@ class _ReachEnvBase(gym.Env):
                 # Blocked segments are rare in open cells (about 5 % of random pairs in a table cell):
                 # build one across an invalid configuration (the witness) instead of waiting for it.
                 if witness is None or witness_uses >= _USES_PER_WITNESS:
-                    witness, witness_uses, tries = rng.uniform(self._lower, self._upper), 0, tries + 1
-                    # Only a configuration in an obstacle will do: the floor and self-collision are
-                    # regions a segment between two valid configurations can rarely cross.
-                    if valid(witness.tolist()) or not self._in_obstacle(witness):
-                        witness = None
+                    witness, witness_uses, used = self._draw_witness()
+                    tries += used
+                    if witness is None:
                         continue
                 witness_uses += 1
                 pair, used = self._across(witness, start, goal)
@@ -396,18 +393,13 @@ class _ReachEnvBase(gym.Env):
             if self._probe(q0, q1):
                 blocked = True
             elif want_blocked:
-                blocked = None
-                if len(unsure) < _UNSURE_KEPT:
-                    unsure.append((q0, q1))
+                blocked = None  # not known: a full check would cost a hundred checks for a 2 % chance
             else:
                 blocked = not world.motion_valid(q0, q1, self.blocked_resolution)
             if blocked is want_blocked:
                 return q0, q1, blocked, ""
             if first is None:
                 first = (q0, q1, blocked)
-        for q0, q1 in unsure:  # wanted blocked: the probes may have missed a thin obstacle
-            if not world.motion_valid(q0, q1, self.blocked_resolution):
-                return q0, q1, True, ""
         if first is not None:
             q0, q1, blocked = first
             if blocked is None:
@@ -437,6 +429,25 @@ class _ReachEnvBase(gym.Env):
             if not check((q0 + delta * t).tolist()):
                 return True
         return False
+
+    def _draw_witness(self) -> tuple[np.ndarray | None, int, int]:
+        """A random configuration in a scene object (not the floor), or None; its use count (0) and the
+        number of configurations checked (at least 1, so that drawing stays bounded)."""
+        if not self._boxes.size:
+            return None, 0, 1
+        q = self.np_random.uniform(self._lower, self._upper, (_WITNESS_BATCH, self._n))
+        frames = self.robot.dh_frames(q)  # wrist centre (DH frame 4) and flange (DH frame 6)
+        points = frames[:, [4, 6]][..., :3, 3]  # (batch, 2, 3)
+        lo, hi = self._boxes[:, 0], self._boxes[:, 1]
+        inside = np.any(np.all((points[:, :, None] >= lo) & (points[:, :, None] <= hi), axis=-1), axis=(1, 2))
+        checked = 0
+        for candidate in q[inside]:
+            checked += 1
+            if not self.world.is_valid_unchecked(candidate.tolist()) and self._in_obstacle(candidate):
+                return candidate, 0, checked
+            if checked >= 4:
+                break
+        return None, 0, max(1, checked)
 
     def _in_obstacle(self, q: np.ndarray) -> bool:
         """Whether the (invalid) configuration ``q`` touches a scene object other than the floor."""
@@ -527,7 +538,9 @@ class _ReachEnvBase(gym.Env):
         for i, (_, _, centre, half) in enumerate(found[:k]):
             enc[i, :3], enc[i, 3:] = centre, half
         self._obstacles = np.clip(enc.reshape(-1) / OBSTACLE_SCALE, -1.0, 1.0).astype(np.float32)
-        self._obstacle_names = {obj.name for obj in self.world.scene.objects if obj.role != "floor"}
+        others = [obj for obj in self.world.scene.objects if obj.role != "floor"]
+        self._obstacle_names = {obj.name for obj in others}
+        self._boxes = np.array([obj.aabb() for obj in others]).reshape(-1, 2, 3)
 
     # ------------------------------------------------------------------ dynamic mode
     def _start_motors(self, q: np.ndarray) -> None:

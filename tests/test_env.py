@@ -225,17 +225,17 @@ def test_a_step_into_an_obstacle_is_refused_and_penalised(make_env):
     env.reset(seed=0, options={"start": start, "goal": goal})
     refused = None
     for _ in range(20):
-        before = env.start
+        before = env.configuration
         obs, reward, terminated, truncated, info = env.step(np.array([1, 0, 0, 0, 0, 0], np.float32))
         if info["refused"]:
             refused = (before, reward, info)
             break
     assert refused is not None, "the pillar should stop the sweep"
     before, reward, info = refused
-    np.testing.assert_array_equal(env.start, before)  # the arm stays
+    np.testing.assert_array_equal(env.configuration, before)  # the arm stays
     assert info["collision"] and not terminated
     assert reward == pytest.approx(-env.collision_penalty)
-    assert env.world.is_valid(env.start)
+    assert env.world.is_valid(env.configuration)
     ending = make_env(scene=_pillar_scene(), max_step=0.2, on_collision="terminate")
     ending.reset(seed=0, options={"start": start, "goal": goal})
     for _ in range(20):
@@ -251,7 +251,7 @@ def test_a_step_past_a_joint_limit_is_refused_but_is_no_collision(make_env):
     env.reset(seed=0, options={"start": start, "goal": np.zeros(6)})
     *_, info = env.step(np.array([0, 0, 0, 0, 0, 1], np.float32))
     assert info["refused"] and not info["collision"]
-    np.testing.assert_array_equal(env.start, start)
+    np.testing.assert_array_equal(env.configuration, start)
 
 
 def test_kinematic_step_moves_by_the_scaled_action_and_reaches_the_goal(make_env):
@@ -260,11 +260,11 @@ def test_kinematic_step_moves_by_the_scaled_action_and_reaches_the_goal(make_env
     env.reset(seed=0, options={"start": start, "goal": goal})
     action = np.array([0.5, -0.25, 0, 0, 1, 0], np.float32)
     obs, reward, *_ = env.step(action)
-    np.testing.assert_allclose(env.start, start + action * env.max_step, rtol=1e-6)
+    np.testing.assert_allclose(env.configuration, start + action * env.max_step, rtol=1e-6)
     np.testing.assert_array_equal(obs["observation"][6:12], action)
     assert env.max_step == pytest.approx(env.robot.max_velocity * env.dt)
     for _ in range(50):  # a proportional controller reaches it
-        step = np.clip((goal - env.start) / env.max_step, -1, 1).astype(np.float32)
+        step = np.clip((goal - env.configuration) / env.max_step, -1, 1).astype(np.float32)
         obs, reward, terminated, truncated, info = env.step(step)
         if terminated:
             break
@@ -278,16 +278,16 @@ def test_dynamic_mode_moves_with_position_control_and_holds_against_gravity(make
     env.reset(seed=0, options={"start": start, "goal": np.zeros(6)})
     for _ in range(10):
         env.step(np.zeros(6, np.float32))
-    np.testing.assert_allclose(env.start, start, atol=2e-3)  # holds
+    np.testing.assert_allclose(env.configuration, start, atol=2e-3)  # holds
     for _ in range(5):
         obs, *_ = env.step(np.array([1, 0, 0, 0, 0, 0], np.float32))
-    assert env.start[0] > 0.2  # moved towards the targets
+    assert env.configuration[0] > 0.2  # moved towards the targets
     assert np.any(obs["observation"][-6:] != 0)  # joint velocities are observed
     world = env.world
     world.is_valid(np.zeros(6))  # a planner using the shared world does not disturb the episode
-    before = env.start
+    before = env.configuration
     env.step(np.zeros(6, np.float32))
-    assert np.abs(env.start - before).max() < 0.05
+    assert np.abs(env.configuration - before).max() < 0.05
 
 
 def test_steps_count_validity_checks(make_env):
