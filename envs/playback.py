@@ -31,7 +31,7 @@ from typing import Callable, Iterable, Iterator, Sequence
 import numpy as np
 
 from envs.bullet import pybullet as p
-from envs.render import Camera, render
+from envs.render import Camera, camera_matrices, render
 from envs.robot import Robot
 from envs.world import World, _make_bodies
 from scenes import Scene
@@ -202,18 +202,6 @@ def frame_times(duration: float, fps: float) -> np.ndarray:
         raise ValueError(f"fps must be a positive number, got {fps!r}")
     count = int(math.floor(duration * fps + 1e-9)) + 1
     return np.arange(count) / float(fps)
-
-
-def camera_matrices(camera: Camera, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """The view and projection matrices (4x4, acting on column vectors) that ``envs.render.render``
-    uses for ``camera`` at this image size."""
-    view = p.computeViewMatrixFromYawPitchRoll(
-        cameraTargetPosition=list(camera.target), distance=camera.distance, yaw=camera.yaw, pitch=camera.pitch,
-        roll=0, upAxisIndex=2,
-    )
-    proj = p.computeProjectionMatrixFOV(camera.fov, width / height, 0.05, 20.0)
-    # PyBullet returns OpenGL's column-major 16-vectors
-    return np.array(view).reshape(4, 4).T, np.array(proj).reshape(4, 4).T
 
 
 def project(points: np.ndarray, camera: Camera, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:

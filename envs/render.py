@@ -34,18 +34,29 @@ class Camera:
         return cls(target=target, distance=values[2], yaw=values[0], pitch=values[1])
 
 
+#: Near and far clipping planes (m) of every picture.
+NEAR, FAR = 0.05, 20.0
+
+
+def camera_matrices(camera: Camera, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
+    """The view and projection matrices (4x4, acting on column vectors) of ``camera`` at this image
+    size, as ``render`` uses them."""
+    view = p.computeViewMatrixFromYawPitchRoll(
+        cameraTargetPosition=list(camera.target), distance=camera.distance, yaw=camera.yaw, pitch=camera.pitch,
+        roll=0, upAxisIndex=2,
+    )
+    proj = p.computeProjectionMatrixFOV(camera.fov, width / height, NEAR, FAR)
+    # PyBullet returns OpenGL's column-major 16-vectors
+    return np.array(view).reshape(4, 4).T, np.array(proj).reshape(4, 4).T
+
+
 def render(world: World, q=None, width: int = 640, height: int = 480, camera: Camera | None = None) -> np.ndarray:
     """An RGB picture (height, width, 3) uint8 of the world, with the robot at ``q`` when given."""
     if q is not None:
         world.set_configuration(q)
-    cam = camera or Camera()
-    view = p.computeViewMatrixFromYawPitchRoll(
-        cameraTargetPosition=list(cam.target), distance=cam.distance, yaw=cam.yaw, pitch=cam.pitch, roll=0,
-        upAxisIndex=2, physicsClientId=world.client,
-    )
-    proj = p.computeProjectionMatrixFOV(cam.fov, width / height, 0.05, 20.0, physicsClientId=world.client)
+    view, proj = camera_matrices(camera or Camera(), width, height)
     _, _, rgba, _, _ = p.getCameraImage(
-        width, height, view, proj, renderer=p.ER_TINY_RENDERER, lightDirection=[1.0, 1.5, 3.0],
-        shadow=1, physicsClientId=world.client,
+        width, height, view.T.reshape(-1).tolist(), proj.T.reshape(-1).tolist(), renderer=p.ER_TINY_RENDERER,
+        lightDirection=[1.0, 1.5, 3.0], shadow=1, physicsClientId=world.client,
     )
     return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()

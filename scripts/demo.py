@@ -6,7 +6,7 @@ limits, re-check the trajectory densely for collision, and write the results:
     out/validPath.csv        the planned path (q1..q6, rad)
     out/trajectory.csv       t, q, qd, qdd, tau every 1 ms
     out/plots/*.png          the thesis' Figures 5.4-5.9
-    out/run.gif, out/run_sheet.png   the robot moving in its cell (when playback is available)
+    out/run.gif, out/run_sheet.png   the robot moving in its cell, and a contact sheet of it
     out/scene_<name>.png     a picture of every standard scene
     out/summary.json         the numbers printed at the end
 
@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cli import fail, write_json  # noqa: E402
 
 import scenes  # noqa: E402
-from envs import Robot, World  # noqa: E402
+from envs import Robot, World, playback  # noqa: E402
 from envs.render import render  # noqa: E402
 from planners import plan  # noqa: E402
 from planners.io import write_path_csv  # noqa: E402
@@ -88,7 +88,10 @@ def main() -> int:
         from trajopt.plots import plot_trajectory
 
         plots = plot_trajectory(retimed.trajectory, os.path.join(args.out, "plots"), samples=retimed.samples)
-        video: list[str] = []
+        motion = playback.read_motion(traj_csv, robot.dof)
+        clip = playback.render_motion(world, motion, out=os.path.join(args.out, "run.gif"),
+                                      sheet=os.path.join(args.out, "run_sheet.png"), fps=20, size=(480, 360))
+        video = [clip.out, clip.sheet]
 
     t = retimed.trajectory
     summary.update({
