@@ -65,6 +65,7 @@ class World:
         self._upper = self.robot.upper.tolist()
         self.scene: Scene = Scene("empty", ())
         self._body_names: dict[int, str] = {}
+        self._body_keys: dict[int, tuple] = {}
         self._robot_id: int | None = None
         self._shapes_since_rebuild = 0
         self._rebuilds = 0  # simulation resets with a robot reload (see set_scene)
@@ -75,18 +76,23 @@ class World:
         """Replace the cell; the robot is back at q = 0 with its motors off, as after construction.
 
         The robot is loaded once and kept: only the obstacle bodies are removed and re-created (about
-        0.25 ms per body instead of about 15 ms for a reset and URDF reload). PyBullet's ``removeBody``
-        keeps the bodies' collision and visual shapes (bullet3 #3319, about 4 kB each), so once
-        ``_REBUILD_AFTER_SHAPES`` shapes have been created since the last rebuild the simulation is reset
-        and rebuilt from scratch, which frees them: memory stays bounded however many scenes are set."""
+        0.3 ms per body instead of about 15 ms for a reset and URDF reload), and a body whose object is
+        identical in the new scene (the floor of random scenes, say) is kept as it is. PyBullet's
+        ``removeBody`` keeps the bodies' collision and visual shapes (bullet3 #3319, about 4 kB each), so
+        once ``_REBUILD_AFTER_SHAPES`` shapes have been created since the last rebuild the simulation is
+        reset and rebuilt from scratch, which frees them: memory stays bounded however many scenes are
+        set."""
         scene = load_scene(scene) if isinstance(scene, str) else scene
         cid = self._cid
         needed = sum(len(obj.mesh.parts) if obj.type == "mesh" else 1 for obj in scene.objects)
+        reusable: dict[tuple, list[int]] = {}
+        old_bodies: list[int] = []
         if self._robot_id is None or self._shapes_since_rebuild + needed > _REBUILD_AFTER_SHAPES:
             self._rebuild()
         else:
-            for body in self._body_names:
-                p.removeBody(body, physicsClientId=cid)
+            old_bodies = list(self._body_names)
+            for body, key in self._body_keys.items():
+                reusable.setdefault(key, []).append(body)
             # Back to the state a fresh load gives: q = 0, at rest, motors off, same parameters.
             p.resetJointStatesMultiDof(
                 self._robot_id, self._joints, [[0.0]] * self._n, targetVelocities=[[0.0]] * self._n,
@@ -96,13 +102,25 @@ class World:
             p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
             p.setPhysicsEngineParameter(contactBreakingThreshold=max(self.margin, 0.0) + 1e-3, physicsClientId=cid)
         self._body_names = {}
+        self._body_keys = {}
         self._floor_ids: set[int] = set()
         for obj in scene.objects:
-            for body in _make_bodies(obj, cid):
+            key = _body_key(obj)
+            kept = reusable.get(key) if key is not None else None
+            if kept:
+                bodies = [kept.pop()]
+            else:
+                bodies = _make_bodies(obj, cid)
+                self._shapes_since_rebuild += len(bodies)
+            for body in bodies:
                 self._body_names[body] = obj.name
+                if key is not None:
+                    self._body_keys[body] = key
                 if obj.role == "floor":
                     self._floor_ids.add(body)
-        self._shapes_since_rebuild += needed
+        for body in old_bodies:
+            if body not in self._body_names:
+                p.removeBody(body, physicsClientId=cid)
         self.scene = scene
         self._check_base_clear()
 
@@ -125,6 +143,7 @@ class World:
         self._allowed_pairs |= {(j, i) for i, j in self._allowed_pairs}
         self._motors_off()
         self._body_names = {}
+        self._body_keys = {}
         self._shapes_since_rebuild = 0
         self._rebuilds += 1
 
@@ -320,6 +339,14 @@ def _bisection_order(steps: int) -> list[int]:
             nxt += [(lo, mid), (mid, hi)]
         queue = nxt
     return order
+
+
+def _body_key(obj: SceneObject) -> tuple | None:
+    """What makes two primitive objects' bodies interchangeable (shape, size, pose, colour); None for
+    meshes (not reused)."""
+    if obj.type == "mesh":
+        return None
+    return (obj.type, tuple(obj.size), tuple(obj.position), tuple(obj.orientation), tuple(obj.rgba))
 
 
 def _make_bodies(obj: SceneObject, cid: int) -> list[int]:

@@ -85,3 +85,18 @@ def test_memory_stays_bounded_over_many_random_scenes(robot):
         for i in range(1500):
             world.set_scene(pool[i % len(pool)])
         assert _rss_mb() - before < 10.0
+
+
+def test_identical_objects_keep_their_bodies_and_the_rest_is_removed(robot):
+    import pybullet as p
+
+    with World(robot, scenes.random_scene("table", 0)) as world:
+        floor = next(b for b, name in world._body_names.items() if name == "floor")
+        world.set_scene(scenes.random_scene("shelf", 1))
+        assert world._body_names[floor] == "floor"  # the same floor slab: kept
+        assert p.getNumBodies(physicsClientId=world.client) == 1 + len(world.scene.objects)
+        world.set_scene("airbox")  # meshes are made anew
+        assert p.getNumBodies(physicsClientId=world.client) == 1 + sum(
+            len(o.mesh.parts) if o.type == "mesh" else 1 for o in world.scene.objects
+        )
+        assert set(world._body_names.values()) == {o.name for o in world.scene.objects}
