@@ -2,8 +2,9 @@
 ``../shared/reference/learning.md``): the same problems for every method, in scenes whose seeds come
 from the evaluation range, never seen in training.
 
-Per method: success rate within the time limit, planning time median and p95 (wall clock of the whole
-query: sampler set-up, network inference, policy rollout and post-processing included), validity checks
+Per method: success rate within the time limit, time to a solution median and p95 (wall clock up to the
+first exact solution: sampler set-up, network inference and policy rollout included) and of the whole
+query (simplification and the dense re-check included), validity checks
 to the first solution (machine-independent), path length before and after simplification, and how many
 configurations the learned sampler served (``sampler_calls``).
 """
@@ -35,6 +36,7 @@ class Outcome:
     problem: int
     solved: bool
     seconds: float
+    seconds_to_solution: float
     checks: int
     length_before: float
     length_after: float
@@ -51,6 +53,8 @@ class Row:
     success_rate: float
     time_median: float
     time_p95: float
+    solution_time_median: float
+    solution_time_p95: float
     checks_median: float
     length_before_median: float
     length_after_median: float
@@ -150,6 +154,7 @@ def compare(
                 seconds = time.perf_counter() - t0
                 outcomes[name].append(Outcome(
                     method=name, problem=k, solved=bool(result.solved), seconds=seconds,
+                    seconds_to_solution=seconds - float(result.simplify_time),
                     checks=int(result.checks_by_step.get("planning", world.checks - checks0)),
                     length_before=float(result.length_before_simplify), length_after=float(result.length),
                     sampler_calls=int(result.sampler_calls), note=note,
@@ -169,6 +174,8 @@ def _row(name: str, runs: list[Outcome]) -> Row:
         method=name, problems=len(runs), success_rate=len(solved) / len(runs),
         time_median=median([r.seconds for r in runs]),
         time_p95=float(np.percentile([r.seconds for r in runs], 95)),
+        solution_time_median=median([r.seconds_to_solution for r in runs]),
+        solution_time_p95=float(np.percentile([r.seconds_to_solution for r in runs], 95)),
         checks_median=median([r.checks for r in solved]),
         length_before_median=median([r.length_before for r in solved]),
         length_after_median=median([r.length_after for r in solved]),
@@ -179,10 +186,12 @@ def _row(name: str, runs: list[Outcome]) -> Row:
 
 def table(rows: list[Row]) -> str:
     """The comparison as a fixed-width text table."""
-    lines = [f"{'method':<18}{'success':>8}{'t med s':>9}{'t p95 s':>9}{'checks':>9}{'len raw':>9}{'len simp':>9}{'sampler':>9}"]
+    lines = [f"{'method':<18}{'success':>8}{'solve med':>10}{'solve p95':>10}{'total med':>10}{'total p95':>10}"
+             f"{'checks':>8}{'len raw':>9}{'len simp':>9}{'sampler':>9}"]
     for r in rows:
         lines.append(
-            f"{r.method:<18}{r.success_rate:>8.0%}{r.time_median:>9.3f}{r.time_p95:>9.3f}{r.checks_median:>9.0f}"
+            f"{r.method:<18}{r.success_rate:>8.0%}{r.solution_time_median:>10.3f}{r.solution_time_p95:>10.3f}"
+            f"{r.time_median:>10.3f}{r.time_p95:>10.3f}{r.checks_median:>8.0f}"
             f"{r.length_before_median:>9.2f}{r.length_after_median:>9.2f}{r.sampler_calls_mean:>9.0f}"
         )
     return "\n".join(lines)
@@ -214,9 +223,9 @@ def plot(rows: list[Row], path: str) -> str:
     ax1.bar(names, [r.success_rate for r in rows], color="tab:blue")
     ax1.set_ylim(0, 1.05)
     ax1.set_ylabel("success rate")
-    ax2.boxplot([[o.seconds for o in r.outcomes] for r in rows], tick_labels=names)
+    ax2.boxplot([[o.seconds_to_solution for o in r.outcomes] for r in rows], tick_labels=names)
     ax2.set_yscale("log")
-    ax2.set_ylabel("planning time per query, s (log)")
+    ax2.set_ylabel("time to a solution, s (log)")
     for ax in (ax1, ax2):
         ax.tick_params(axis="x", rotation=30)
     fig.tight_layout()
