@@ -27,8 +27,8 @@ DEFAULT_RESOLUTION = 0.01
 GRAVITY = 9.81
 
 #: ``set_scene`` resets the simulation once this many obstacle shapes were created since the last
-#: reset (PyBullet never frees the shapes of removed bodies; about 4 kB each, so at most ~10 MB).
-_REBUILD_AFTER_SHAPES = 2000
+#: reset (PyBullet never frees the shapes of removed bodies; about 4 kB each, so a few MB at most).
+_REBUILD_AFTER_SHAPES = 1000
 
 
 @dataclass(frozen=True)
