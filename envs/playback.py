@@ -22,7 +22,6 @@ import contextlib
 import math
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,7 @@ from envs.render import Camera, camera_matrices, render
 from envs.robot import Robot
 from envs.world import World, _make_bodies
 from scenes import Scene
+from trajopt.fileio import atomic_path as _atomic_path
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
@@ -416,20 +416,11 @@ def write_image(path: str | os.PathLike, image: np.ndarray) -> None:
 
 @contextlib.contextmanager
 def _atomic(target: str | os.PathLike) -> Iterator[str]:
-    """A temporary name next to ``target`` (same suffix, so writers pick the same format) that replaces
-    ``target`` when the block succeeds and is removed when it fails or is interrupted."""
-    target = os.fspath(target)
-    folder = os.path.dirname(os.path.abspath(target))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(target) + ".", suffix=Path(target).suffix, dir=folder)
-    os.close(fd)
-    try:
+    """``trajopt.fileio.atomic_path`` (same suffix, so writers pick the same format; ``target`` replaced
+    only when the block succeeds), creating the folder first."""
+    os.makedirs(os.path.dirname(os.path.abspath(os.fspath(target))), exist_ok=True)
+    with _atomic_path(target) as tmp:
         yield tmp
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 atomic_path = _atomic

@@ -20,7 +20,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -33,6 +32,7 @@ from tqdm import tqdm
 import scenes
 from envs import Robot, World
 from learning.encoding import DEFAULT_GRID, GridSpec, occupancy
+from trajopt.fileio import atomic_path
 from learning.problems import LABEL_PLANNER, LABEL_TIME, make_problem, scene_seed
 
 FORMAT = "cellplan-dataset/1"
@@ -72,22 +72,13 @@ class DatasetConfig:
 
 
 def _atomic_save(target: Path, arrays: dict) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".tmp.npz")
-    os.close(fd)
-    try:
+    with atomic_path(target) as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
-def _atomic_json(path: Path, data: dict) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp.json")
-    with os.fdopen(fd, "w") as fh:
+def _atomic_json(target: Path, data: dict) -> None:
+    with atomic_path(target) as tmp, open(tmp, "w") as fh:
         json.dump(data, fh, indent=2)
-    os.replace(tmp, path)
 
 
 # ---------------------------------------------------------------------- labelling (runs in workers)

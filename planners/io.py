@@ -17,12 +17,12 @@ import contextlib
 import math
 import os
 import re
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from planners.errors import FileFormatError
+from trajopt.fileio import atomic_path as _atomic_path
 
 _SPLIT = re.compile(r"[\s,;]+")
 
@@ -84,24 +84,13 @@ def write_joint_file(path, q) -> str:
 
 @contextlib.contextmanager
 def atomic_path(target):
-    """Yield a temporary file name beside ``target``; it replaces ``target`` only if the block
-    succeeds, and is removed otherwise (so ``target`` is never half-written)."""
-    target = os.fspath(target)
-    folder = os.path.dirname(os.path.abspath(target))
+    """``trajopt.fileio.atomic_path`` (a temporary file beside ``target`` that replaces it only when
+    the block succeeds), with a missing folder reported as a ``FileFormatError``."""
+    folder = os.path.dirname(os.path.abspath(os.fspath(target)))
     if not os.path.isdir(folder):
-        raise FileFormatError(f"{target}: the folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(target) + ".", suffix=".tmp", dir=folder)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private (0600); give it a normal file's mode
-    try:
+        raise FileFormatError(f"{os.fspath(target)}: the folder {folder} does not exist")
+    with _atomic_path(target) as tmp:
         yield tmp
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def write_path_csv(path, P) -> str:

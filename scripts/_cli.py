@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 from typing import NoReturn
+
+from trajopt.fileio import atomic_path
 
 
 def fail(message: str) -> NoReturn:
@@ -16,14 +17,7 @@ def fail(message: str) -> NoReturn:
 
 
 def write_json(path: str, data: object) -> None:
-    """Write JSON atomically (a temporary file in the same folder, then a rename)."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    """Write JSON atomically (a temporary file in the same folder, then a rename), creating the folder."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with atomic_path(path) as tmp, open(tmp, "w") as fh:
+        json.dump(data, fh, indent=2)

@@ -28,9 +28,14 @@ def atomic_path(target: PathLike) -> Iterator[str]:
     (os.replace), on error it is removed, so `target` is never half-written."""
     target = os.fspath(target)
     d = os.path.dirname(os.path.abspath(target))
-    suffix = os.path.splitext(target)[1]
+    if not os.path.isdir(d):
+        raise FileNotFoundError(f"{target}: the folder {d} does not exist")
+    suffix = os.path.splitext(target)[1]  # kept, so writers that go by the suffix pick the format
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(target) + ".", suffix=suffix, dir=d)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private (0600); give it a normal file's mode
     try:
         yield tmp
         os.replace(tmp, target)
