@@ -35,10 +35,11 @@ _PROBES = 3
 _GOALS_PER_START = 8
 #: ... after this many pairs a wanted blocked segment is built across a configuration in an obstacle
 #: (the witness: found among _WITNESS_BATCH random configurations whose flange or wrist lies in an
-#: obstacle's bounding box, then tried _USES_PER_WITNESS times), the far end _ACROSS_MIN.._ACROSS_MAX
-#: times as far again.
+#: obstacle's bounding box, at most _WITNESS_BATCHES batches, each witness tried _USES_PER_WITNESS
+#: times), the far end _ACROSS_MIN.._ACROSS_MAX times as far again.
 _REJECT_PAIRS = 8
 _WITNESS_BATCH = 64
+_WITNESS_BATCHES = 8
 _USES_PER_WITNESS = 6
 _ACROSS_MIN, _ACROSS_MAX = 0.2, 1.0
 
@@ -358,14 +359,17 @@ class _ReachEnvBase(gym.Env):
         valid = world.is_valid_unchecked
         first = None
         q0, goals_for_start, tries, pairs = start, 0, 0, 0
-        witness, witness_uses = None, 0
+        witness, witness_uses, batches = None, 0, 0
         while tries < self.max_tries:
-            if want_blocked and pairs >= _REJECT_PAIRS:
+            if want_blocked and pairs >= _REJECT_PAIRS and (witness is not None or batches < _WITNESS_BATCHES):
                 # Blocked segments are rare in open cells (about 5 % of random pairs in a table cell):
                 # build one across an invalid configuration (the witness) instead of waiting for it.
                 if witness is None or witness_uses >= _USES_PER_WITNESS:
+                    witness = None
+                    if batches >= _WITNESS_BATCHES:
+                        continue  # no more witnesses: back to drawing pairs
                     witness, witness_uses, used = self._draw_witness()
-                    tries += used
+                    tries, batches = tries + used, batches + 1
                     if witness is None:
                         continue
                 witness_uses += 1
@@ -527,11 +531,12 @@ class _ReachEnvBase(gym.Env):
         k = self.n_obstacles
         enc = np.zeros((k, 6))
         shoulder = self._shoulder
-        found = []
+        found, boxes = [], []
         for obj in self.world.scene.objects:
             if obj.role == "floor":
                 continue
             lo, hi = obj.aabb()
+            boxes.append((lo, hi))
             gap = np.maximum(0.0, np.maximum(lo - shoulder, shoulder - hi))
             found.append((float(np.linalg.norm(gap)), obj.name, (lo + hi) / 2.0, (hi - lo) / 2.0))
         found.sort(key=lambda item: (item[0], item[1]))
@@ -540,7 +545,7 @@ class _ReachEnvBase(gym.Env):
         self._obstacles = np.clip(enc.reshape(-1) / OBSTACLE_SCALE, -1.0, 1.0).astype(np.float32)
         others = [obj for obj in self.world.scene.objects if obj.role != "floor"]
         self._obstacle_names = {obj.name for obj in others}
-        self._boxes = np.array([obj.aabb() for obj in others]).reshape(-1, 2, 3)
+        self._boxes = np.array(boxes).reshape(-1, 2, 3)
 
     # ------------------------------------------------------------------ dynamic mode
     def _start_motors(self, q: np.ndarray) -> None:
