@@ -32,7 +32,7 @@ import numpy as np
 from envs.bullet import pybullet as p
 from envs.render import Camera, camera_matrices, render
 from envs.robot import Robot
-from envs.world import World, _make_bodies
+from envs.world import World, make_bodies
 from scenes import Scene
 from trajopt.fileio import atomic_path as _atomic_path
 
@@ -457,7 +457,7 @@ def play_gui(robot: Robot, scene: Scene, motion: Motion, loop: bool = False,
         p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=cid)
         body = p.loadURDF(robot.urdf_path(), useFixedBase=True, physicsClientId=cid)
         for obj in scene.objects:
-            _make_bodies(obj, cid)
+            make_bodies(obj, cid)
         cam = camera or Camera()
         p.resetDebugVisualizerCamera(cam.distance, cam.yaw, cam.pitch, list(cam.target), physicsClientId=cid)
         joints = list(range(robot.dof))

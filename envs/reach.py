@@ -18,7 +18,7 @@ from gymnasium import spaces
 import scenes
 from envs.bullet import pybullet as p
 from envs.robot import Robot
-from envs.world import World, _bisection_order
+from envs.world import World, bisection_order
 from scenes import Scene
 
 #: Obstacle encodings are divided by this (m) and clipped to [-1, 1].
@@ -429,7 +429,7 @@ class _ReachEnvBase(gym.Env):
         steps = min(_PROBES + 1, max(2, int(math.ceil(float(np.max(np.abs(q1 - q0))) / _COARSE_RESOLUTION))))
         delta = (q1 - q0) / steps
         check = self.world.is_valid_unchecked
-        for t in _bisection_order(steps)[2:]:
+        for t in bisection_order(steps)[2:]:
             if not check((q0 + delta * t).tolist()):
                 return True
         return False
@@ -717,14 +717,14 @@ class _HumanViewer:
         self._robot_id = None
 
     def show(self, world: World, q: np.ndarray) -> None:
-        from envs.world import _make_bodies
+        from envs.world import make_bodies
 
         cid = self._cid
         if self._scene is not world.scene:
             p.resetSimulation(physicsClientId=cid)
             self._robot_id = p.loadURDF(world.robot.urdf_path(), useFixedBase=True, physicsClientId=cid)
             for obj in world.scene.objects:
-                _make_bodies(obj, cid)
+                make_bodies(obj, cid)
             self._scene = world.scene
         for j, v in enumerate(q):
             p.resetJointState(self._robot_id, j, float(v), physicsClientId=cid)

@@ -110,7 +110,7 @@ class World:
             if kept:
                 bodies = [kept.pop()]
             else:
-                bodies = _make_bodies(obj, cid)
+                bodies = make_bodies(obj, cid)
                 self._shapes_since_rebuild += len(bodies)
             for body in bodies:
                 self._body_names[body] = obj.name
@@ -198,7 +198,7 @@ class World:
         if not (resolution > 0 and math.isfinite(resolution)):
             raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
         steps = max(1, int(math.ceil(float(np.max(np.abs(b - a))) / resolution)))
-        for t in _bisection_order(steps):
+        for t in bisection_order(steps):
             if not self.is_valid_unchecked((a + (b - a) * (t / steps)).tolist()):
                 return False
         return True
@@ -322,7 +322,7 @@ class World:
         raise TypeError("a World owns a PyBullet client and cannot be pickled; build one per process")
 
 
-def _bisection_order(steps: int) -> list[int]:
+def bisection_order(steps: int) -> list[int]:
     """0..steps with the ends first, then midpoints of ever finer halves (finds collisions early)."""
     order = [0, steps]
     seen = {0, steps}
@@ -349,7 +349,7 @@ def _body_key(obj: SceneObject) -> tuple | None:
     return (obj.type, tuple(obj.size), tuple(obj.position), tuple(obj.orientation), tuple(obj.rgba))
 
 
-def _make_bodies(obj: SceneObject, cid: int) -> list[int]:
+def make_bodies(obj: SceneObject, cid: int) -> list[int]:
     """Static PyBullet bodies (mass 0) for one scene object; a mesh gives one convex body per part."""
     pos, orn, rgba = list(obj.position), list(obj.orientation), list(obj.rgba)
     shapes = []

@@ -41,8 +41,9 @@ class Rollout:
 
 
 class Policy:
-    """A trained SB3 policy with the env settings it was trained with (``<model>.json`` beside the
-    ``.zip`` when ``train_policy.py`` wrote one)."""
+    """A trained SB3 policy with the env settings it was trained with (``config.json`` beside the
+    ``.zip``, as ``train_policy.py`` writes it; without one, a PPO or SAC model with the env's
+    defaults)."""
 
     def __init__(self, path: str | os.PathLike, robot: Robot):
         path = Path(path)
@@ -50,32 +51,45 @@ class Policy:
             raise PolicyFileError(f"{path}: policy file does not exist")
         if not zipfile.is_zipfile(path):
             raise PolicyFileError(f"{path}: not a stable-baselines3 model (.zip) file")
+        config_path = path.parent / "config.json"
+        try:
+            config = json.loads(config_path.read_text()) if config_path.is_file() else {}
+        except json.JSONDecodeError as exc:
+            raise PolicyFileError(f"{config_path}: corrupt ({exc})") from None
+        kwargs = dict(config.get("env_kwargs", {}))
+        self.max_steps = int(kwargs.pop("max_episode_steps", 200))
+        self.env_kwargs = {k: v for k, v in kwargs.items() if k not in ("scene", "family", "render_mode")}
+        self.robot, self.path = robot, path
         from stable_baselines3 import PPO, SAC
 
+        algos = {"PPO": (PPO,), "SAC": (SAC,)}.get(config.get("algo"), (PPO, SAC))
+        her = bool(config.get("args", {}).get("her"))
         self.model = None
-        for algo in (PPO, SAC):
+        for algo in algos:
             try:
-                self.model = algo.load(str(path), device="cpu")
+                if her:  # a HER replay buffer needs the env to load
+                    with self._env(flat=False, scene="benchmark") as env:
+                        self.model = algo.load(str(path), env=env, device="cpu")
+                else:
+                    self.model = algo.load(str(path), device="cpu")
                 break
             except Exception:  # the other algorithm, or a broken archive
                 continue
         if self.model is None:
             raise PolicyFileError(f"{path}: cannot be read as a PPO or SAC model")
-        settings = path.with_suffix(".json")
-        self.env_kwargs: dict = json.loads(settings.read_text()).get("env_kwargs", {}) if settings.is_file() else {}
-        self.robot = robot
-        self.path = path
         from gymnasium import spaces
 
         self.flat = not isinstance(self.model.observation_space, spaces.Dict)
 
-    def rollout(self, scene: Scene, start, goal, max_steps: int = 200) -> Rollout:
-        """Run the policy deterministically from ``start`` toward ``goal`` (rad) in ``scene``."""
+    def _env(self, flat: bool, scene):
         from envs.reach import IRB140ReachEnv, IRB140ReachFlatEnv
 
-        kwargs = {k: v for k, v in self.env_kwargs.items() if k not in ("scene", "family", "render_mode")}
-        env_class = IRB140ReachFlatEnv if self.flat else IRB140ReachEnv
-        env = env_class(scene=scene, robot=self.robot, **kwargs)
+        return (IRB140ReachFlatEnv if flat else IRB140ReachEnv)(scene=scene, robot=self.robot, **self.env_kwargs)
+
+    def rollout(self, scene: Scene, start, goal, max_steps: int | None = None) -> Rollout:
+        """Run the policy deterministically from ``start`` toward ``goal`` (rad) in ``scene``, for at
+        most ``max_steps`` steps (default: the training episodes' length)."""
+        env = self._env(self.flat, scene)
         try:
             if env.observation_space != self.model.observation_space:
                 raise PolicyFileError(
@@ -83,12 +97,12 @@ class Policy:
                     f"{env.observation_space} (another robot or env settings?)"
                 )
             obs, _ = env.reset(seed=0, options={"start": np.asarray(start, float), "goal": np.asarray(goal, float)})
-            states = [env.unwrapped.start]
+            states = [env.unwrapped.configuration]
             reached, steps = False, 0
-            for steps in range(1, max_steps + 1):
+            for steps in range(1, (max_steps or self.max_steps) + 1):
                 action, _ = self.model.predict(obs, deterministic=True)
                 obs, _, terminated, truncated, info = env.step(action)
-                states.append(env.unwrapped.start)
+                states.append(env.unwrapped.configuration)
                 if info.get("is_success"):
                     reached = True
                     break

@@ -258,3 +258,54 @@ def test_plan_script_takes_a_sampler_and_refuses_a_corrupt_one(trained, tmp_path
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 1 and "not a readable model file" in bad.stderr and "Traceback" not in bad.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+@pytest.fixture(scope="module")
+def tiny_policy(tmp_path_factory):
+    out = tmp_path_factory.mktemp("policy")
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "train_policy.py"), "--algo", "ppo", "--scene", "random",
+         "--family", "pillars", "--steps", "512", "--out", str(out), "--no-progress"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    return out / "model.zip"
+
+
+@pytest.mark.slow
+def test_policy_rollout_seeds_the_planner(tiny_policy, robot):
+    from learning.compare import held_out_problems
+    from learning.policy import Policy, RolloutSampler
+    from planners import plan
+
+    policy = Policy(tiny_policy, robot)
+    assert policy.flat and policy.max_steps == 200
+    with World(robot) as world:
+        problem = held_out_problems("pillars", 1, 3, world)[0]
+        world.set_scene(problem.scene())
+        rollout = policy.rollout(world.scene, problem.start, problem.goal, max_steps=50)
+        assert rollout.states.shape[1] == 6 and 2 <= len(rollout.states) <= 52
+        np.testing.assert_allclose(rollout.states[0], problem.start)
+        assert all(world.is_valid(q) for q in rollout.states)  # refused steps keep the arm where it was
+        sampler = RolloutSampler(rollout, robot, lam=1.0, seed=0)
+        q = sampler.draw(500)
+        assert np.all(q >= robot.lower) and np.all(q <= robot.upper)
+        result = plan(world, problem.start, problem.goal, time_limit=3.0, seed=1, sampler=sampler)
+        assert result.solved and result.sampler_calls > 0
+        for a, b in zip(result.path[:-1], result.path[1:]):
+            assert world.motion_valid(a, b, resolution=np.radians(0.2))
+
+
+@pytest.mark.slow
+def test_compare_with_a_policy_and_bad_policy_files(tiny_policy, robot, tmp_path):
+    from learning.compare import compare
+    from learning.policy import Policy, PolicyFileError
+
+    rows, _ = compare("pillars", 1, 4, 2.0, policy=Policy(tiny_policy, robot), classical=(), progress=False)
+    assert [r.method for r in rows] == ["policy+RRTConnect"] and rows[0].problems == 1
+    broken = tmp_path / "model.zip"
+    broken.write_bytes(b"PK not really")
+    with pytest.raises(PolicyFileError, match="not a stable-baselines3 model"):
+        Policy(broken, robot)
+    with pytest.raises(PolicyFileError, match="does not exist"):
+        Policy(tmp_path / "none.zip", robot)
