@@ -76,9 +76,23 @@ class SceneObject:
         return local @ quaternion_matrix(self.orientation).T + np.array(self.position)
 
     def aabb(self) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned bounding box in the base frame: (lower (3,), upper (3,)) m."""
-        pts = self.corners()
-        return pts.min(axis=0), pts.max(axis=0)
+        """Axis-aligned bounding box in the base frame: (lower (3,), upper (3,)) m (tight for boxes,
+        cylinders and spheres, the hull of the vertices for meshes)."""
+        centre = np.array(self.position)
+        if self.type == "mesh":
+            pts = self.corners()
+            return pts.min(axis=0), pts.max(axis=0)
+        if self.type == "sphere":
+            half = np.full(3, self.size[0])
+        else:
+            rot = np.abs(quaternion_matrix(self.orientation))
+            if self.type == "box":
+                half = rot @ (np.array(self.size) / 2.0)
+            else:  # cylinder along its local z: the axis' extent plus the rim's
+                r, h = self.size
+                axis = rot[:, 2]
+                half = axis * h / 2.0 + r * np.sqrt(np.maximum(0.0, 1.0 - axis * axis))
+        return centre - half, centre + half
 
 
 @dataclass(frozen=True, eq=False)

@@ -53,9 +53,9 @@ def random_scene(family: str, seed: int) -> Scene:
 
 def intersects_keep_out(obj: SceneObject) -> bool:
     """Whether the object's bounding box overlaps a keep-out box around the robot."""
-    lo, hi = obj.aabb()
+    lo, hi = (v.tolist() for v in obj.aabb())
     for klo, khi in KEEP_OUT:
-        if np.all(hi > np.array(klo)) and np.all(lo < np.array(khi)):
+        if all(h > k for h, k in zip(hi, klo)) and all(l < k for l, k in zip(lo, khi)):
             return True
     return False
 
@@ -143,14 +143,15 @@ def _family_conveyor(rng: np.random.Generator) -> list[SceneObject]:
 
     def conveyor(rng: np.random.Generator) -> list[SceneObject]:
         yaw = rng.uniform(-math.radians(30), math.radians(30))
-        width, height = rng.uniform(0.28, 0.45), rng.uniform(0.30, 0.50)
+        # Low enough that parts clear the stretched arm (keep-out from 0.52 m) when the belt is near.
+        width, height = rng.uniform(0.28, 0.45), rng.uniform(0.28, 0.42)
         near = rng.uniform(0.40, 0.60)
         cx, cy = _yawed(near + width / 2, 0.0, yaw)
         out = [_box("conveyor", (width, 2.4, height), (cx, cy, height / 2), yaw, "conveyor")]
         for k in range(int(rng.integers(1, 5))):
             along = rng.uniform(-1.0, 1.0)
             px, py = _yawed(near + width / 2 + rng.uniform(-0.3, 0.3) * width, along, yaw)
-            size = rng.uniform([0.06, 0.06, 0.05], [0.8 * width, 0.25, 0.20])
+            size = rng.uniform([0.06, 0.06, 0.05], [0.8 * width, 0.25, 0.10])
             out.append(_box(f"part_{k + 1}", size, (px, py, height + size[2] / 2), yaw + rng.uniform(-0.5, 0.5), "part"))
         return out
 
