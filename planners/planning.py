@@ -426,8 +426,10 @@ def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify,
         if left <= 0:
             failed = f"time ran out at sub-query {k + 1} of {len(chain) - 1}"
             break
+        # Sub-paths are re-checked at the motion-check step only: the joined path gets the dense
+        # re-check (and any repair) once, in _finish.
         sub = _solve(world, a, [b], "RRTConnect", min(left, max(0.05, time_limit / len(chain))),
-                     None if seed is None else seed + k, False, 2, resolution, False, verify_resolution, {})
+                     None if seed is None else seed + k, False, 2, resolution, False, resolution, {})
         planning_checks += sub.checks_by_step.get("planning", 0)
         verify_checks += sub.checks - sub.checks_by_step.get("planning", 0)
         if not sub.solved:
@@ -447,6 +449,7 @@ def _solve_by_waypoints(world, start_q, goals, name, time_limit, seed, simplify,
         result.seeding = f"{len(chain) - 2} waypoints; {failed} failed, fell back to plain {name}"
         return result
     setup = make_setup(world, resolution, optimize=False)
+    setup.si.setup()  # no planner runs here: the simplifier needs a set-up SpaceInformation
     try:
         states = np.concatenate(pieces)
         path = og.PathGeometric(setup.si, [setup.state(q) for q in states])
