@@ -32,6 +32,7 @@ sys.path.insert(0, str(FsPath(__file__).resolve().parents[1]))
 import trajopt  # noqa: E402
 from trajopt import Limits, Path, retime  # noqa: E402
 from trajopt.fileio import atomic_path  # noqa: E402
+from trajopt.crosscheck import toppra_retime  # noqa: E402
 
 # IRB140 data (envs/robots/irb140.toml), used when envs is not importable
 IRB140_DH = dict(
@@ -147,46 +148,10 @@ def violations(samples, lim: Limits, inverse_dynamics) -> dict:
     return out
 
 
-class _ToppraPath:
-    """The trajopt spline seen as a toppra geometric path (same q(s), same derivatives)."""
-
-    def __init__(self, path: Path):
-        import toppra as ta
-
-        class P(ta.interpolator.AbstractGeometricPath):
-            def __call__(self, s, order=0):
-                return path(s, order)
-
-            @property
-            def dof(self):
-                return path.n_dof
-
-            @property
-            def path_interval(self):
-                return np.array([0.0, 1.0])
-
-        self.p = P()
-
-
 def run_toppra(path: Path, lim: Limits, inverse_dynamics, grid: np.ndarray, torque: bool):
-    import toppra as ta
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
     t0 = time.perf_counter()
-    cons = [constraint.JointVelocityConstraint(lim.velocity.T.copy()),
-            constraint.JointAccelerationConstraint(lim.acceleration.T.copy())]
-    if torque:
-        def per_state(q, qd, qdd):
-            return np.asarray(inverse_dynamics(q, qd, qdd), float).reshape(-1)
-
-        cons.append(constraint.JointTorqueConstraint(per_state, lim.torque.T.copy(), np.zeros(path.n_dof)))
-    inst = algo.TOPPRA(cons, _ToppraPath(path).p, gridpoints=grid, parametrizer="ParametrizeConstAccel")
-    jt = inst.compute_trajectory(0, 0)
-    elapsed = time.perf_counter() - t0
-    if jt is None:
-        return elapsed, None
-    return elapsed, jt
+    jt = toppra_retime(path, lim, grid, inverse_dynamics if torque else None)
+    return time.perf_counter() - t0, jt
 
 
 def toppra_samples(jt, dt=1e-3):

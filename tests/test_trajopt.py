@@ -247,31 +247,11 @@ def test_sampled_trajectory_meets_velocity_and_acceleration_limits(seed):
 
 def _toppra_duration(path: Path, vel, acc, N: int) -> float:
     import toppra as ta
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
 
-    class Geometric(ta.interpolator.AbstractGeometricPath):
-        """toppra view of the very same trajopt spline."""
-
-        def __call__(self, s, order=0):
-            return path(s, order)
-
-        @property
-        def dof(self):
-            return path.n_dof
-
-        @property
-        def path_interval(self):
-            return np.array([0.0, 1.0])
+    from trajopt.crosscheck import toppra_retime
 
     ta.setup_logging("WARNING")
-    cons = [
-        constraint.JointVelocityConstraint(np.column_stack([-vel, vel])),
-        constraint.JointAccelerationConstraint(np.column_stack([-acc, acc])),
-    ]
-    grid = trajopt.make_grid(N, path.knots)
-    inst = algo.TOPPRA(cons, Geometric(), gridpoints=grid, parametrizer="ParametrizeConstAccel")
-    traj = inst.compute_trajectory(0, 0)
+    traj = toppra_retime(path, Limits(velocity=vel, acceleration=acc), trajopt.make_grid(N, path.knots))
     return float(traj.duration)
 
 
