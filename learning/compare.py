@@ -62,14 +62,15 @@ class Row:
     outcomes: list[Outcome] = field(default_factory=list, repr=False)
 
 
-def held_out_problems(family: str, count: int, seed: int, world: World, max_scenes: int | None = None) -> list[Problem]:
-    """``count`` blocked problems in evaluation-range scenes of ``family`` (scenes without a blocked
+def held_out_problems(family: str, count: int, seed: int, world: World, max_scenes: int | None = None,
+                      kind: str = "blocked") -> list[Problem]:
+    """``count`` problems of ``kind`` in evaluation-range scenes of ``family`` (scenes without such a
     query are skipped; at most ``max_scenes`` scenes are tried, default 4 x count)."""
     problems: list[Problem] = []
     for i in range(max_scenes or 4 * count):
         if len(problems) == count:
             break
-        problem = make_problem(family, scene_seed(seed, "eval", i), world)
+        problem = make_problem(family, scene_seed(seed, "eval", i), world, kind=kind)
         if problem is not None:
             problems.append(problem)
     return problems
@@ -128,6 +129,7 @@ def compare(
     robot: Robot | None = None,
     classical=CLASSICAL,
     progress: bool = True,
+    kind: str = "blocked",
 ) -> tuple[list[Row], list[Problem]]:
     """Run every method on the same held-out problems; returns the rows and the problems."""
     robot = robot or Robot.load()
@@ -140,9 +142,9 @@ def compare(
     from tqdm import tqdm
 
     with World(robot) as world:
-        chosen = held_out_problems(family, problems, seed, world)
+        chosen = held_out_problems(family, problems, seed, world, kind=kind)
         if not chosen:
-            raise ValueError(f"no blocked problem found in {4 * problems} held-out {family!r} scenes")
+            raise ValueError(f"no {kind} problem found in {4 * problems} held-out {family!r} scenes")
         table = methods(learned, policy, classical)
         outcomes: dict[str, list[Outcome]] = {name: [] for name in table}
         bar = tqdm(total=len(chosen) * len(table), desc="compare", unit="run", disable=not progress)

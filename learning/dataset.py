@@ -33,7 +33,7 @@ import scenes
 from envs import Robot, World
 from learning.encoding import DEFAULT_GRID, GridSpec, occupancy
 from trajopt.fileio import atomic_path
-from learning.problems import LABEL_PLANNER, LABEL_TIME, make_problem, scene_seed
+from learning.problems import LABEL_PLANNER, LABEL_TIME, QUERY_KINDS, make_problem, scene_seed
 
 FORMAT = "cellplan-dataset/1"
 
@@ -45,11 +45,13 @@ class DatasetError(ValueError):
 @dataclass(frozen=True)
 class DatasetConfig:
     """What a dataset holds. ``problems`` problems of the training split, scene seeds
-    ``scene_seed(seed, 'train', 0..problems-1)``; each labelled by ``planner`` within ``time_limit`` s."""
+    ``scene_seed(seed, 'train', 0..problems-1)``, queries of kind ``queries`` (``QUERY_KINDS``); each
+    labelled by ``planner`` within ``time_limit`` s."""
 
     family: str
     problems: int
     seed: int = 0
+    queries: str = "blocked"
     planner: str = LABEL_PLANNER
     time_limit: float = LABEL_TIME
     robot: str = "irb140"
@@ -62,6 +64,10 @@ class DatasetConfig:
             raise ValueError(f"problems must be a positive integer, got {self.problems!r}")
         if not (isinstance(self.seed, int) and self.seed >= 0):
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.queries not in QUERY_KINDS:
+            raise ValueError(f"queries must be one of {', '.join(QUERY_KINDS)}, got {self.queries!r}")
+        if self.queries == "reach-in" and self.family != "shelf":
+            raise ValueError(f"reach-in queries need the shelf family, not {self.family!r}")
         if not self.time_limit > 0:
             raise ValueError(f"time_limit must be positive, got {self.time_limit!r}")
 
@@ -102,7 +108,7 @@ def label(config: dict, indices: list[int]) -> list[dict]:
     records = []
     for index in indices:
         seed = scene_seed(cfg.seed, "train", index)
-        problem = make_problem(cfg.family, seed, world)
+        problem = make_problem(cfg.family, seed, world, kind=cfg.queries)
         record = {
             "index": index, "scene_seed": seed, "found": problem is not None, "solved": False, "exact": False,
             "start": np.full(6, np.nan), "goal": np.full(6, np.nan), "path": np.zeros((0, 6)),

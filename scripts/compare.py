@@ -31,6 +31,9 @@ def main() -> int:
     parser.add_argument("--sampler", default=None, help="sampler model (.pt) from train_sampler.py")
     parser.add_argument("--policy", default=None, help="SB3 policy (.zip) from train_policy.py")
     parser.add_argument("--problems", type=int, default=20)
+    parser.add_argument("--queries", default="blocked", choices=("blocked", "reach-in"),
+                        help="blocked: random start/goal with a blocked straight segment; reach-in (shelf): "
+                             "flange inside two shelf compartments")
     parser.add_argument("--seed", type=int, default=1, help="held-out problem seed")
     parser.add_argument("--time", type=float, default=2.0, help="time limit per query, s")
     parser.add_argument("--planners", default=",".join(CLASSICAL), help="classical planners to compare")
@@ -43,11 +46,11 @@ def main() -> int:
         learned = LearnedSampler.load(args.sampler, robot) if args.sampler else None
         policy = Policy(args.policy, robot) if args.policy else None
         rows, problems = compare(args.family, args.problems, args.seed, args.time, learned, policy, robot,
-                                 classical=tuple(p for p in args.planners.split(",") if p))
+                                 classical=tuple(p for p in args.planners.split(",") if p), kind=args.queries)
     except (ValueError, SamplerFileError, PolicyFileError) as exc:
         fail(str(exc))
     print(table(rows))
-    settings = {k: getattr(args, k) for k in ("family", "sampler", "policy", "problems", "seed", "time")}
+    settings = {k: getattr(args, k) for k in ("family", "queries", "sampler", "policy", "problems", "seed", "time")}
     write_json(args.json, to_json(rows, problems, settings))
     picture = plot(rows, os.path.splitext(args.json)[0] + ".png")
     print(f"wrote {args.json} and {picture}")

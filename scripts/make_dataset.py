@@ -27,6 +27,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--family", required=True, help="scene family: table, conveyor, shelf, pillars")
     parser.add_argument("--problems", type=int, required=True, help="number of problems")
+    parser.add_argument("--queries", default="blocked", choices=("blocked", "reach-in"),
+                        help="blocked: random start/goal with a blocked straight segment; reach-in (shelf): "
+                             "flange inside two shelf compartments")
     parser.add_argument("--seed", type=int, default=0, help="dataset seed (selects the scene-seed range)")
     parser.add_argument("--out", required=True, help="dataset folder (resumed when it exists)")
     parser.add_argument("--planner", default=LABEL_PLANNER, help=f"labelling planner (default {LABEL_PLANNER})")
@@ -36,7 +39,7 @@ def main() -> int:
                         help="run on Ray: a local one, or the cluster at ADDRESS")
     args = parser.parse_args()
     try:
-        config = DatasetConfig(family=args.family, problems=args.problems, seed=args.seed,
+        config = DatasetConfig(family=args.family, problems=args.problems, seed=args.seed, queries=args.queries,
                                planner=args.planner, time_limit=args.time)
         if args.workers is not None and args.workers < 1:
             raise ValueError("--workers must be at least 1")

@@ -29,6 +29,9 @@ def main() -> int:
     parser.add_argument("--epochs", type=int, default=30)
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--dataset", default=None, help="dataset folder (default OUT/dataset)")
+    parser.add_argument("--queries", default="blocked", choices=("blocked", "reach-in"),
+                        help="blocked: random start/goal with a blocked straight segment; reach-in (shelf): "
+                             "flange inside two shelf compartments")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--lr", type=float, default=1e-3)
@@ -38,7 +41,7 @@ def main() -> int:
     out = Path(args.out)
     folder = Path(args.dataset) if args.dataset else out / "dataset"
     try:
-        config = DatasetConfig(family=args.family, problems=args.problems, seed=args.seed)
+        config = DatasetConfig(family=args.family, problems=args.problems, seed=args.seed, queries=args.queries)
         make_dataset(folder, config, workers=args.workers)
         dataset = load_dataset(folder)
         result = train(dataset, Robot.load(config.robot), epochs=args.epochs, batch=args.batch, lr=args.lr,

@@ -309,3 +309,31 @@ def test_compare_with_a_policy_and_bad_policy_files(tiny_policy, robot, tmp_path
         Policy(broken, robot)
     with pytest.raises(PolicyFileError, match="does not exist"):
         Policy(tmp_path / "none.zip", robot)
+
+
+def test_reach_in_queries_put_the_flange_inside_two_shelf_compartments(robot):
+    from learning.problems import reach_in_query, shelf_compartments
+
+    found = 0
+    with World(robot) as world:
+        for seed in range(6):
+            problem = make_problem("shelf", scene_seed(0, "eval", seed), world, kind="reach-in")
+            if problem is None:
+                continue
+            found += 1
+            assert world.is_valid(problem.start) and world.is_valid(problem.goal)
+            assert not world.motion_valid(problem.start, problem.goal, resolution=BLOCKED_RESOLUTION)
+            compartments = shelf_compartments(world.scene)
+            where = []
+            for q in (problem.start, problem.goal):
+                pose = robot.fk(q)
+                # the tool axis points into the shelf, and the flange is past the shelf's front plane
+                k = max(range(len(compartments)), key=lambda i: pose[:3, 2] @ compartments[i][1])
+                centre, inward, _, clear = compartments[k]
+                assert pose[:3, 2] @ inward > 0.999
+                assert (pose[:3, 3] - centre) @ inward > 0.03
+                where.append(int(np.argmin([abs(pose[2, 3] - c[0][2]) for c in compartments])))
+            assert where[0] != where[1]
+    assert found >= 2
+    with World(robot) as world, pytest.raises(ValueError, match="need the shelf family"):
+        make_problem("pillars", 0, world, kind="reach-in")
