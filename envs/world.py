@@ -99,8 +99,7 @@ class World:
                 physicsClientId=cid,
             )
             self._motors_off()
-            p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
-            p.setPhysicsEngineParameter(contactBreakingThreshold=max(self.margin, 0.0) + 1e-3, physicsClientId=cid)
+            self._set_parameters()
         self._body_names = {}
         self._body_keys = {}
         self._floor_ids: set[int] = set()
@@ -128,10 +127,7 @@ class World:
         """Reset the simulation (freeing every shape) and load the robot again."""
         cid = self._cid
         p.resetSimulation(physicsClientId=cid)
-        p.setGravity(0, 0, -GRAVITY, physicsClientId=cid)
-        # Contacts are generated up to this distance; at least the margin, and small so that
-        # far-apart pairs cost nothing.
-        p.setPhysicsEngineParameter(contactBreakingThreshold=max(self.margin, 0.0) + 1e-3, physicsClientId=cid)
+        self._set_parameters()
         flags = p.URDF_USE_SELF_COLLISION | p.URDF_USE_INERTIA_FROM_FILE
         self._robot_id = p.loadURDF(self.robot.urdf_path(), useFixedBase=True, flags=flags, physicsClientId=cid)
         self._link_names = {-1: self.robot.links[0].name}
@@ -146,6 +142,12 @@ class World:
         self._body_keys = {}
         self._shapes_since_rebuild = 0
         self._rebuilds += 1
+
+    def _set_parameters(self) -> None:
+        """Gravity, and the distance up to which contacts are generated: the margin, plus 1 mm, so
+        that far-apart pairs cost nothing."""
+        p.setGravity(0, 0, -GRAVITY, physicsClientId=self._cid)
+        p.setPhysicsEngineParameter(contactBreakingThreshold=self.margin + 1e-3, physicsClientId=self._cid)
 
     def _motors_off(self) -> None:
         for j in self._joints:  # no motors: joints are set kinematically or by torque
