@@ -1,29 +1,32 @@
-"""The robot and its world: the robot model (``Robot``: DH, limits, inertials; ``envs.kinematics``:
-analytic IK), the collision-checker protocol (``CollisionChecker``, ``make_checker``) and its PyBullet
-backend (``World``), and the Gymnasium environments (``envs.arm_env``: a checker, a task from
-``envs.tasks`` and the encoder of ``envs.observation``; ``cellplan/IRB140Reach-v0`` and the other ids
-of ``envs.registration``, registered when ``envs`` is imported).
+"""The robot and its world, in four rooms (imports run gym, show -> collision -> robot):
 
-Importing ``envs`` registers the env ids and loads the robot model; PyBullet and the env classes are
-imported on first use of ``World``, ``Contact`` or the env classes.
+* ``envs.robot``: the robot model (``Robot``: DH, limits, inertials; analytic IK; dynamics), no simulator;
+* ``envs.collision``: the checker protocol (``CollisionChecker``), the backend factory
+  (``make_checker``), PyBullet's ``World`` (``bullet/``) and the compiled backend (``fast/``);
+* ``envs.gym``: the Gymnasium envs (``ArmEnv`` composes a checker, a task, an observation encoder);
+* ``envs.show``: the motion type, pictures, the GUI, playback and the browser viewer.
+
+Importing ``envs`` registers the env ids (``cellplan/IRB140Reach-v0`` and the others of
+``envs.gym.registration``) with Gymnasium's registry (when gymnasium is imported: ``import envs``
+itself loads no gymnasium) and loads the robot model; PyBullet and the env
+classes are imported on first use of ``World``, ``Contact`` or the env classes.
 """
 
-from envs.checker import BACKENDS, DEFAULT_RESOLUTION, CollisionChecker, make_checker
-from envs.errors import IKError, RobotFileError
-from envs.registration import ENV_IDS, register_envs
-from envs.robot import Robot
+from envs.collision import BACKENDS, DEFAULT_RESOLUTION, CollisionChecker, make_checker
+from envs.gym.registration import ENV_IDS, register_envs, register_when_gymnasium_loads
+from envs.robot import IKError, Robot, RobotFileError
 
-register_envs()
+register_when_gymnasium_loads()
 
 #: Names served lazily (module, attribute): they import PyBullet or the env classes.
 _LAZY = {
-    "World": ("envs.world", "World"),
-    "Contact": ("envs.world", "Contact"),
-    "ArmEnv": ("envs.arm_env", "ArmEnv"),
-    "ArmReachEnv": ("envs.reach_env", "ArmReachEnv"),
-    "ArmReachFlatEnv": ("envs.reach_env", "ArmReachFlatEnv"),
-    "IRB140ReachEnv": ("envs.reach_env", "IRB140ReachEnv"),
-    "IRB140ReachFlatEnv": ("envs.reach_env", "IRB140ReachFlatEnv"),
+    "World": ("envs.collision.bullet.world", "World"),
+    "Contact": ("envs.collision.bullet.world", "Contact"),
+    "ArmEnv": ("envs.gym.arm_env", "ArmEnv"),
+    "ArmReachEnv": ("envs.gym.reach_env", "ArmReachEnv"),
+    "ArmReachFlatEnv": ("envs.gym.reach_env", "ArmReachFlatEnv"),
+    "IRB140ReachEnv": ("envs.gym.reach_env", "IRB140ReachEnv"),
+    "IRB140ReachFlatEnv": ("envs.gym.reach_env", "IRB140ReachFlatEnv"),
 }
 
 __all__ = [

@@ -120,7 +120,7 @@ class Policy:
         self.flat = not isinstance(self.model.observation_space, spaces.Dict)
 
     def _env(self, flat: bool, scene):
-        from envs.reach_env import ArmReachEnv, ArmReachFlatEnv
+        from envs.gym.reach_env import ArmReachEnv, ArmReachFlatEnv
 
         return (ArmReachFlatEnv if flat else ArmReachEnv)(scene=scene, robot=self.robot, **self.env_kwargs)
 

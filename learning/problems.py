@@ -127,7 +127,7 @@ def reach_in_query(world: CollisionChecker, rng: np.random.Generator, tries: int
     """A valid start and goal with the flange ``depth`` (m) inside two different compartments of the
     world's shelf, the tool axis pointing in (any roll), found by inverse kinematics; None if the
     shelf's compartments are out of reach within ``tries`` poses each."""
-    from envs.kinematics import ik
+    from envs.robot.kinematics import ik
 
     robot = world.robot
     compartments = [c for c in shelf_compartments(world.scene) if c[3] > 0.15]

@@ -18,9 +18,9 @@ objective, workarounds), ``seeding`` (samplers into OMPL), ``benchmark`` and ``o
 from planners.errors import (
     FileFormatError, IKError, InvalidQuery, PlannerParamError, PlannersError, UnknownPlanner,
 )
-from envs.kinematics import check_structure as check_ik_structure
-from envs.kinematics import ik, why_unreachable
-from envs.transforms import pose_matrix
+from envs.robot.kinematics import check_structure as check_ik_structure
+from envs.robot.kinematics import ik, why_unreachable
+from envs.robot.transforms import pose_matrix
 from planners.ompl_setup import DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, OPTIMIZING, PLANNERS, check_planner_name
 from planners.planning import plan
 from planners.request import PlanRequest, check_configuration

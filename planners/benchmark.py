@@ -42,7 +42,7 @@ from planners.postprocess import SIMPLIFY_STEPS
 from planners.request import check_configuration
 
 if TYPE_CHECKING:
-    from envs.checker import CollisionChecker
+    from envs.collision.protocol import CollisionChecker
 
 #: The planners of the thesis' Table 4.1, in its order.
 THESIS_PLANNERS = ("RRT", "LazyRRT", "RRTConnect", "KPIECE1", "LBKPIECE1")

@@ -3,7 +3,7 @@ the offending input (start/goal, planner name, parameter, file and line)."""
 
 from __future__ import annotations
 
-from envs.errors import IKError  # re-exported: planners raise it for pose goals
+from envs.robot.errors import IKError  # re-exported: planners raise it for pose goals
 
 
 class PlannersError(ValueError):

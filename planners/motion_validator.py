@@ -2,7 +2,7 @@
 
 OMPL's default (``DiscreteMotionValidator``) calls the Python state-validity callback once per state
 along an edge. ``EdgeValidator`` instead hands the whole edge to the checker: with the fast backend
-(``envs.fast.FastChecker.edge_valid``) the states are checked in compiled code, raked (a comb over the
+(``envs.collision.fast.FastChecker.edge_valid``) the states are checked in compiled code, raked (a comb over the
 whole edge, finer each round), so one Python call decides one edge. The states are OMPL's own: the
 edge s1 -> s2 split into ceil(|s2 - s1| / resolution) equal segments (Euclidean joint-space distance,
 rad), every state checked, both ends included.

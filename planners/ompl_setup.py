@@ -35,7 +35,7 @@ from planners.errors import PlannerParamError, UnknownPlanner
 from planners.motion_validator import LAST_VALID_PLANNERS, EdgeValidator
 
 if TYPE_CHECKING:
-    from envs.checker import CollisionChecker
+    from envs.collision.protocol import CollisionChecker
 
 #: The geometric planners of the OMPL 2.0.1 bindings, by name (``ompl.geometric.<name>``).
 PLANNERS: tuple[str, ...] = (

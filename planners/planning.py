@@ -6,7 +6,7 @@ The steps:
 1. Input checks before any planning (``planners.request.make_request``): planner name, parameters,
    start and goal (length, NaN, joint limits, collisions; ``InvalidQuery`` names which end and why,
    from ``checker.why_invalid``). A pose goal (``goal`` as a 4x4 matrix or ``goal_pose``) is turned into
-   joint goals by ``envs.kinematics.ik``; its collision-free solutions all become OMPL goal states
+   joint goals by ``envs.robot.kinematics.ik``; its collision-free solutions all become OMPL goal states
    (``ob.GoalStates``), so the planner reaches whichever it finds first. The result is one frozen
    ``PlanRequest`` that every later step reads.
 2. ``solve``: ``SimpleSetup.solve`` with a ``time_limit`` termination condition
@@ -41,7 +41,7 @@ from planners.lazy_chain import ChainStats, lazy_chain
 from planners.seeding import SAMPLER_PLANNERS, Sampler, SamplerStats, install
 
 if TYPE_CHECKING:
-    from envs.checker import CollisionChecker
+    from envs.collision.protocol import CollisionChecker
 
 
 def plan(

@@ -36,7 +36,7 @@ import numpy as np
 
 import scenes
 from scenes import mbm
-from envs.kinematics import ik
+from envs.robot.kinematics import ik
 
 #: Flange (tool0) -> MotionBenchMaker end-effector frame: Ry(-90 deg), no translation.
 EE_OFFSET = np.array([[0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])

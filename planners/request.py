@@ -18,14 +18,14 @@ from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
-from envs.errors import IKError
-from envs.kinematics import check_pose, ik, why_unreachable
+from envs.robot.errors import IKError
+from envs.robot.kinematics import check_pose, ik, why_unreachable
 from planners.errors import InvalidQuery
 from planners.ompl_setup import DEFAULT_RESOLUTION, check_planner_name
 from planners.result import VERIFY_RESOLUTION
 
 if TYPE_CHECKING:
-    from envs.checker import CollisionChecker
+    from envs.collision.protocol import CollisionChecker
     from planners.seeding import Sampler
 
 #: ``simplify`` values ``plan`` takes ("thesis" is the same as True).
@@ -135,7 +135,7 @@ def bullet_verifier(checker) -> "CollisionChecker":
     checker's scene whenever that changed. ``make_request`` uses it when no ``verifier`` is given, so a
     path planned with the fast backend is only returned once PyBullet accepts it (pass
     ``verifier=checker`` to verify with the fast backend itself)."""
-    from envs.world import World
+    from envs.collision.bullet.world import World
 
     world = _VERIFIERS.get(checker)
     if world is None:

@@ -25,7 +25,7 @@ import numpy as np
 from ompl import base as ob
 
 if TYPE_CHECKING:
-    from envs.checker import CollisionChecker
+    from envs.collision.protocol import CollisionChecker
 
 #: Planners that call a ValidStateSampler in OMPL 2.0.1 (measured).
 SAMPLER_PLANNERS = ("PRM", "PRMstar", "BKPIECE1")

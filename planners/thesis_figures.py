@@ -103,8 +103,8 @@ def path_pictures(world, run: ThesisRun, path: str, frames: int = 6, size: tuple
     motion, each frame stamped with its time, in one PNG at ``path``."""
     import imageio.v3 as iio
 
-    from envs.playback import contact_sheet
-    from envs.render import render
+    from envs.show.playback import contact_sheet
+    from envs.show.render import render
 
     sm = run.samples
     wrist = run.path[0, sm.q.shape[1]:]  # the three-link model holds joints 4-6 at these values

@@ -26,7 +26,7 @@ import gymnasium as gym  # noqa: E402
 
 import envs  # noqa: E402  (registers the ids)
 import scenes  # noqa: E402
-from envs.benchmarks import bench_world_memory, machine_info, rss_mb  # noqa: E402
+from envs.collision.benchmarks import bench_world_memory, machine_info, rss_mb  # noqa: E402
 
 TARGET_STEPS_PER_S = 5000
 TARGET_RESET_MS = 10.0

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cli import fail, write_json  # noqa: E402
 
 from envs import BACKENDS, Robot, make_checker  # noqa: E402
-from envs.benchmarks import machine_info  # noqa: E402
+from envs.collision.benchmarks import machine_info  # noqa: E402
 from learning.compare import table  # noqa: E402
 from learning.cvae import train  # noqa: E402
 from learning.dataset import load_dataset  # noqa: E402

@@ -67,7 +67,7 @@ def main() -> int:
     if args.steps < 1 or args.warmup < 2:
         fail("--steps must be at least 1 and --warmup at least 2")
     import envs  # noqa: F401  (registers the ids)
-    from envs.benchmarks import machine_info
+    from envs.collision.benchmarks import machine_info
 
     rows = []
     print(f"{'training':<36}{'steps/s':>9}{'per CPU s':>11}")

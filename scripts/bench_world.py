@@ -16,7 +16,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cli import fail, write_json  # noqa: E402
 
-from envs.benchmarks import bench_backends, bench_world_memory, machine_info  # noqa: E402
+from envs.collision.benchmarks import bench_backends, bench_world_memory, machine_info  # noqa: E402
 
 
 def _table(rows: list[dict], batch: int, total: int) -> str:

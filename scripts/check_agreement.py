@@ -18,8 +18,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cli import fail, write_json  # noqa: E402
 
-from envs.agreement import MISS_DEPTH, run_agreement  # noqa: E402
-from envs.benchmarks import machine_info  # noqa: E402
+from envs.collision.agreement import MISS_DEPTH, run_agreement  # noqa: E402
+from envs.collision.benchmarks import machine_info  # noqa: E402
 
 
 def main() -> int:

@@ -46,8 +46,9 @@ from _cli import fail, write_json  # noqa: E402
 from cellio import atomic_write_text  # noqa: E402
 
 import scenes  # noqa: E402
-from envs import Robot, World, make_checker, playback  # noqa: E402
-from envs.render import render  # noqa: E402
+from envs import Robot, World, make_checker  # noqa: E402
+from envs.show import playback  # noqa: E402
+from envs.show.render import render  # noqa: E402
 from planners import plan  # noqa: E402
 from planners.io import write_path_csv  # noqa: E402
 from planners.retiming import retime_path  # noqa: E402

@@ -21,8 +21,8 @@ from _cli import fail  # noqa: E402
 
 import scenes  # noqa: E402
 from envs import Robot, World  # noqa: E402
-from envs import playback  # noqa: E402
-from envs.render import Camera  # noqa: E402
+from envs.show import playback  # noqa: E402
+from envs.show.render import Camera  # noqa: E402
 
 
 def main() -> int:

@@ -17,7 +17,7 @@ from _cli import fail  # noqa: E402
 import numpy as np  # noqa: E402
 
 from envs import Robot, World  # noqa: E402
-from envs.render import Camera, render  # noqa: E402
+from envs.show.render import Camera, render  # noqa: E402
 from planners.problem_sets import ProblemSpec, generate  # noqa: E402
 from scenes import mbm  # noqa: E402
 

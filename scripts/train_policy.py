@@ -114,13 +114,13 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def _preset_names() -> list[str]:
-    from envs.registration import CURRICULUM
+    from envs.gym.registration import CURRICULUM
 
     return list(CURRICULUM)
 
 
 def settings_from(args: argparse.Namespace):
-    from envs.registration import CURRICULUM
+    from envs.gym.registration import CURRICULUM
     from learning.training import TrainSettings
 
     env_id = args.env_id

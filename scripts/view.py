@@ -27,7 +27,7 @@ from _cli import fail  # noqa: E402
 
 import scenes  # noqa: E402
 from envs import Robot  # noqa: E402
-from envs import playback  # noqa: E402
+from envs.show import playback  # noqa: E402
 
 
 def main() -> int:
@@ -71,7 +71,7 @@ def main() -> int:
             fail(str(exc))
         return 0
 
-    from envs.viewer import Viewer
+    from envs.show.viewer import Viewer
 
     def interrupt(_signum, _frame):
         raise KeyboardInterrupt

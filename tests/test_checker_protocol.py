@@ -208,12 +208,12 @@ def test_benchmark_runs_on_the_stand_in(robot, tmp_path):
 def test_planners_build_no_world_at_import_nor_for_planner_params():
     script = textwrap.dedent(
         """
-        import envs.world
+        import envs.collision.bullet.world
 
         def refuse(*args, **kwargs):
             raise AssertionError("a World was built")
 
-        envs.world.World.__init__ = refuse
+        envs.collision.bullet.world.World.__init__ = refuse
         import planners
         print(sorted(planners.planner_params("RRTConnect")), planners.planner_params("AORRTC"))
         """

@@ -14,7 +14,7 @@ import pytest
 from envs import World
 from scenes import Scene, SceneObject, quaternion_from_rpy
 
-# The IRB140 at q = 0 (envs/robots/irb140.toml, base frame): link_6 is a cylinder of radius 0.032 m
+# The IRB140 at q = 0 (envs/robot/data/irb140.toml, base frame): link_6 is a cylinder of radius 0.032 m
 # along x from x = 0.500 to 0.515 m at z = 0.712 m (its end face is the flange); link_4 is a capsule
 # of radius 0.055 m along x from 0.23 to 0.37 m at z = 0.712 m, the arm's highest part there.
 FACE_X, AXIS_Z = 0.515, 0.712

@@ -48,7 +48,7 @@ def test_ids_are_registered_on_import_and_registration_is_idempotent():
     envs.register_envs()
     spec = gym.spec(ENV_ID)
     assert spec.max_episode_steps == 200
-    assert spec.entry_point == "envs.reach_env:ArmReachEnv"
+    assert spec.entry_point == "envs.gym.reach_env:ArmReachEnv"
 
 
 def test_make_finds_the_id_without_an_explicit_import_in_a_fresh_process():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import envs  # noqa: F401  (registers the ids)
-from envs.errors import WorldClosedError
+from envs.collision.errors import WorldClosedError
 
 
 @pytest.mark.parametrize("env_id", ["cellplan/IRB140Reach-v0", "cellplan/IRB140Reach-v1"])

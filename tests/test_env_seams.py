@@ -12,7 +12,7 @@ import pytest
 import envs
 import scenes
 from envs import ArmReachEnv, CollisionChecker, World
-from envs.bullet import pybullet as p
+from envs.collision.bullet.client import pybullet as p
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -135,7 +135,7 @@ class ProtocolOnly:
 
 
 def test_the_env_runs_on_a_checker_that_offers_only_the_protocol(monkeypatch):
-    import envs.arm_env as arm_env
+    import envs.gym.arm_env as arm_env
 
     monkeypatch.setattr(arm_env, "make_checker", lambda robot, scene, backend, **kw: ProtocolOnly(robot, scene, **kw))
     env = ArmReachEnv(scene="random", family="conveyor", blocked_fraction=1.0, render_mode="rgb_array",
@@ -169,13 +169,15 @@ def test_only_the_pybullet_backend_and_the_renderer_import_pybullet():
         str(path.relative_to(ROOT))
         for package in ("envs", "scenes", "planners", "learning", "trajopt", "cellio")
         for path in (ROOT / package).rglob("*.py")
-        if _module_imports(path) & {"pybullet", "envs.bullet"}
+        if _module_imports(path) & {"pybullet", "envs.collision.bullet.client"}
     }
-    assert importers <= {"envs/bullet.py", "envs/world.py", "envs/bullet_bodies.py", "envs/render.py", "envs/playback.py",
-                         "envs/gui.py"}
-    backend = {"pybullet", "envs.bullet", "envs.world", "envs.bullet_bodies", "envs.playback", "envs.viewer", "envs.gui"}
-    for env_module in ("envs/arm_env.py", "envs/reach_env.py", "envs/actions.py", "envs/observation.py", "envs/tasks/reach.py",
-                       "envs/tasks/__init__.py"):
+    assert importers <= {"envs/collision/bullet/client.py", "envs/collision/bullet/world.py",
+                         "envs/collision/bullet/bodies.py", "envs/show/render.py", "envs/show/playback.py",
+                         "envs/show/gui.py", "envs/gym/render.py"}
+    backend = {"pybullet", "envs.collision.bullet.client", "envs.collision.bullet.world",
+               "envs.collision.bullet.bodies", "envs.show.playback", "envs.show.viewer", "envs.show.gui"}
+    for env_module in ("envs/gym/arm_env.py", "envs/gym/reach_env.py", "envs/gym/actions.py",
+                       "envs/gym/observation.py", "envs/gym/tasks/reach.py", "envs/gym/tasks/__init__.py"):
         assert not _module_imports(ROOT / env_module) & backend, env_module
 
 
@@ -184,9 +186,9 @@ def test_importing_the_env_loads_no_pybullet_until_a_pybullet_world_is_built():
     import sys
 
     code = (
-        "import sys\nimport envs.reach_env, envs.tasks, envs.observation\n"
+        "import sys\nimport envs.gym.reach_env, envs.gym.tasks, envs.gym.observation\n"
         "print('pybullet' in sys.modules)\n"
-        "env = envs.reach_env.ArmReachEnv()\nprint('pybullet' in sys.modules)\n"
+        "env = envs.gym.reach_env.ArmReachEnv()\nprint('pybullet' in sys.modules)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "True"]  # the default backend is PyBullet's World

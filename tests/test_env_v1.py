@@ -12,7 +12,7 @@ import pytest
 
 import envs  # noqa: F401  (registers the ids)
 from envs import ArmReachEnv
-from envs.registration import CURRICULUM, ENV_IDS, V1
+from envs.gym.registration import CURRICULUM, ENV_IDS, V1
 
 V1_ID = "cellplan/IRB140Reach-v1"
 

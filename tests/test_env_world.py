@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import envs.world as world_module
+import envs.collision.bullet.world as world_module
 import scenes
 from envs import World
 

@@ -1,4 +1,4 @@
-"""The compiled fast backend (``envs.fast.FastChecker``) against PyBullet's ``World``: the same answers
+"""The compiled fast backend (``envs.collision.fast.FastChecker``) against PyBullet's ``World``: the same answers
 from the same files, raked motion checks, order independence, PyBullet's input errors, planning with
 the fast backend verified by PyBullet."""
 
@@ -11,8 +11,8 @@ import pytest
 
 import envs
 import scenes
-from envs.agreement import MISS_DEPTH, compare, near_boundary
-from envs.fast import FastChecker
+from envs.collision.agreement import MISS_DEPTH, compare, near_boundary
+from envs.collision.fast import FastChecker
 from planners import plan
 from planners.motion_validator import LAST_VALID_PLANNERS, EdgeValidator
 from planners.ompl_setup import make_setup
@@ -142,7 +142,7 @@ def test_answers_do_not_depend_on_the_order_of_calls(robot, make_fast, rng):
 
 
 def test_batch_answers_are_the_same_on_one_thread_and_on_all(robot, make_fast, rng):
-    from envs.fast.checker import PARALLEL_ROWS
+    from envs.collision.fast.checker import PARALLEL_ROWS
 
     one, many = make_fast("benchmark"), make_fast("benchmark", threads=2)
     Q = rng.uniform(robot.lower, robot.upper, size=(PARALLEL_ROWS + 100, robot.dof))

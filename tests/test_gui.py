@@ -152,7 +152,7 @@ def test_human_render_mode_without_a_display_is_an_error_not_an_exit():
     """Before, PyBullet printed "cannot connect to X server" and ended the whole process."""
     code = (
         "import gymnasium as gym, envs\n"
-        "from envs.gui import DisplayError\n"
+        "from envs.show.gui import DisplayError\n"
         "env = gym.make('cellplan/IRB140Reach-v0', render_mode='human')\n"
         "try:\n"
         "    env.reset(seed=0)\n"

@@ -31,14 +31,15 @@ def test_bottom_packages_load_no_simulator_env_or_learning_library(package):
 
 
 def test_import_envs_registers_the_ids_and_loads_no_pybullet():
-    loaded = _loaded_after("import envs")
+    assert _loaded_after("import envs")["heavy"] == []  # not even gymnasium (registered when it loads)
+    loaded = _loaded_after("import envs\nimport gymnasium")
     assert "pybullet" not in loaded["heavy"] and "torch" not in loaded["heavy"]
     assert "cellplan/IRB140Reach-v0" in loaded["registered"]
 
 
 def test_import_planners_builds_no_world():
     loaded = _loaded_after("import planners")
-    assert "pybullet" not in loaded["heavy"]
+    assert "pybullet" not in loaded["heavy"] and "gymnasium" not in loaded["heavy"]
 
 
 def test_world_is_served_on_first_use():

@@ -13,9 +13,9 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from envs import playback
-from envs.bullet import pybullet as p
-from envs.render import Camera
+from envs.show import playback
+from envs.collision.bullet.client import pybullet as p
+from envs.show.render import Camera
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (160, 120)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from envs import Robot, RobotFileError
-from envs.bullet import pybullet as p
+from envs.collision.bullet.client import pybullet as p
 
 
 def test_fk_at_home_is_the_data_sheet_flange_position(robot):

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 import scenes
-from envs import playback
-from envs.viewer import Viewer
+from envs.show import playback
+from envs.show.viewer import Viewer
 
 ROOT = Path(__file__).resolve().parents[1]
 Q0 = np.zeros(6)

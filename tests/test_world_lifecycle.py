@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import envs.world
+import envs.collision.bullet.world
 import scenes
 from envs import World
-from envs.checker import limit_bounds
-from envs.errors import WorldClosedError
+from envs.collision.protocol import limit_bounds
+from envs.collision.errors import WorldClosedError
 
 REPO = Path(__file__).resolve().parents[1]
 Q_HIT = np.radians([0.0, 60.0, 0.0, 0.0, 0.0, 0.0])  # leans into the table scene's table
@@ -66,7 +66,7 @@ def test_closing_one_world_leaves_what_another_world_needs(robot, monkeypatch):
         before = [second.is_valid(np.zeros(6)), second.is_valid(Q_HIT)]
         assert before == [True, False]
         first.close()
-        monkeypatch.setattr(envs.world, "_REBUILD_AFTER_SHAPES", 0)  # the next set_scene resets and reloads
+        monkeypatch.setattr(envs.collision.bullet.world, "_REBUILD_AFTER_SHAPES", 0)  # the next set_scene resets and reloads
         rebuilds = second.rebuilds
         second.set_scene(scene)
         assert second.rebuilds == rebuilds + 1
@@ -83,7 +83,7 @@ _CHILD = """
 import os, sys
 import scenes
 from envs import World
-from envs.tempfiles import temp_folder
+from cellio.tempfiles import temp_folder
 scene = scenes.load("table").with_objects([
     scenes.SceneObject("post", "cylinder", (0.05, 0.4), position=(-0.6, 0.6, 0.2)),
     scenes.SceneObject("ball", "sphere", (0.05,), position=(-0.6, -0.6, 0.2)),

@@ -1,0 +1,245 @@
+"""``FastChecker``: the compiled collision-checker backend (numba), answering the same question as the
+PyBullet ``envs.World`` from the same robot and scene files, without PyBullet.
+
+Validity is World's: ``q`` inside the joint limits (inclusive, compared as ``envs.collision.protocol.limit_bounds``
+says), no robot link closer than ``margin`` (m, default 0: touching is allowed) to a scene object or to
+a link it is checked against (not its parent or child, not a pair of the robot file's
+``allowed_collisions``). The solids are PyBullet's (``envs.collision.fast.geometry``): the robot's capsules,
+spheres, boxes and cylinders and the scene's boxes, cylinders, spheres and convex mesh parts, with
+Bullet's 1 mm collision margin where Bullet puts it, compared by exact distances (closed form for
+capsule-capsule and capsule-box, GJK otherwise). A pair GJK cannot separate to within 1e-7 m counts as
+colliding: the backend may call a configuration invalid that PyBullet calls valid (a grazing contact),
+never the reverse. As in World, the fixed base never meets the scene, and a scene that intersects the
+base is refused when it is set.
+
+Every answer is a pure function of ``q`` and the scene: nothing is cached between calls, so answers
+never depend on the order of calls. The first use in a fresh checkout compiles the kernels (about
+20 s, see the README); later processes load them from numba's on-disk cache in well under a second.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from envs.collision.protocol import DEFAULT_RESOLUTION
+from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
+from envs.collision.fast import kernels
+from envs.collision.fast.gjk import HULL, collides, gjk
+from envs.collision.fast.geometry import RobotGeometry, SceneGeometry, penetration_estimate, robot_geometry, scene_geometry
+from envs.robot import Robot
+from scenes import Scene, load as load_scene
+
+#: Batches at least this long go to the multi-threaded kernel when ``threads`` > 1.
+PARALLEL_ROWS = 20000
+
+#: An object this close (m) to the base, or closer than ``margin`` by at most this much, counts as
+#: touching it (allowed, as in World): GJK's tolerance is 1e-7 m.
+BASE_TOUCH_TOL = 1e-6
+
+
+class FastChecker:
+    """The robot in a work cell, checked by compiled kernels (the ``"fast"`` backend).
+
+    ``robot``: a ``Robot`` or a robot name/path; ``scene``: a ``Scene``, a scene name/path, or None for
+    an empty cell; ``margin`` (m) as in ``World``; ``threads``: numba threads for large batches
+    (default 1, see ``is_valid_batch``). ``checks`` counts configurations checked (single
+    calls, batch rows, and the states ``motion_valid`` looked at). ``fast = True`` marks the backend
+    (``planners.ompl_setup`` then checks whole edges in one call). Holds no external resources;
+    ``close()`` and the context manager exist for the protocol.
+    """
+
+    fast = True
+
+    def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
+                 threads: int = 1):
+        self.robot = robot if isinstance(robot, Robot) else Robot.load(robot)
+        if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+            raise ValueError(f"margin must be a non-negative number of metres, got {margin!r}")
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        self.margin = float(margin)
+        self.threads = threads
+        self.checks = 0
+        self._n = self.robot.dof
+        self._rg: RobotGeometry = robot_geometry(self.robot)
+        g = self._rg
+        self._robot_args = (g.dh, g.lower, g.upper, g.link, g.kind, g.radius, g.local, g.dims, g.bound, g.self_pairs)
+        self._lower, self._upper = g.lower.tolist(), g.upper.tolist()
+        self.scene: Scene = Scene("empty", ())
+        self.set_scene(scene if scene is not None else Scene("empty", ()))
+        # Load the single-state and edge kernels now (from numba's cache: milliseconds), so that the
+        # first timed query does not pay for it.
+        home = np.zeros(self._n)
+        kernels.check_one(home, *self._args)
+        kernels.check_edge(home, home, 1.0, *self._args)
+        kernels.check_segment(home, home, 1.0, *self._args)
+
+    # ------------------------------------------------------------------ building
+    def set_scene(self, scene: Scene | str) -> None:
+        """Replace the cell. Raises ValueError (World's sentence) if an object other than the floor
+        intersects the robot's base."""
+        scene = load_scene(scene) if isinstance(scene, str) else scene
+        sg = scene_geometry(scene)
+        self._check_base_clear(scene, sg)
+        self._sg: SceneGeometry = sg
+        self._scene_args = (sg.kind, sg.radius, sg.rot, sg.center, sg.dims, sg.vstart, sg.vcount, sg.verts, sg.lo, sg.hi)
+        self._args = self._robot_args + self._scene_args + (self.margin,)
+        self.scene = scene
+
+    def _check_base_clear(self, scene: Scene, sg: SceneGeometry) -> None:
+        """World's refusal: an object other than the floor closer than ``margin`` to the base."""
+        rg = self._rg
+        W, keep = np.empty((8, 3)), np.empty(6, dtype=np.int64)
+        frames = self.robot.link_frames(self.robot.home)
+        C, R = np.zeros((len(rg.link), 3)), np.zeros((len(rg.link), 3, 3))
+        kernels.pose_shapes(frames[:, :3, :], rg.link, rg.local, C, R, rg.kind)
+        for s in np.flatnonzero(rg.link == 0):
+            for o in range(len(sg.kind)):
+                if sg.floor[o]:
+                    continue
+                r = rg.radius[s] + sg.radius[o]  # the solids' sweep radii
+                lo, up = gjk(rg.kind[s], C, R, rg.dims, s, sg.kind[o], sg.center, sg.rot, sg.dims, o,
+                             sg.verts, sg.vstart[o], sg.vcount[o], r + self.margin, False, W, keep)
+                if not collides(lo, up, r + self.margin):
+                    continue
+                distance = lo - r if up > 0 else -penetration_estimate(
+                    (rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s], None), self._part(sg, o))
+                if distance < self.margin - BASE_TOUCH_TOL:  # touching is allowed, as in World
+                    raise ValueError(
+                        f"scene {scene.name!r}: object {sg.names[o]!r} intersects the robot's base "
+                        f"(distance {distance:.3f} m); move it away from the base"
+                    )
+
+    @staticmethod
+    def _part(sg: SceneGeometry, o: int) -> tuple:
+        hull = sg.verts[sg.vstart[o]: sg.vstart[o] + sg.vcount[o]] if sg.kind[o] == HULL else None
+        return sg.kind[o], sg.radius[o], np.c_[sg.rot[o], sg.center[o]], sg.dims[o], hull
+
+    # ------------------------------------------------------------------ validity
+    def is_valid(self, q) -> bool:
+        """True when ``q`` ((n,) rad) is inside the joint limits and free of self-collision and of
+        collision with the scene. NaN, a wrong length or a non-numeric dtype raise ValueError."""
+        q = self._array(q)
+        code = kernels.check_one(q, *self._args)
+        if code == kernels.LIMITS and not np.isfinite(q).all():
+            as_configuration(q, self._n)  # NaN and infinity fail the limit test first: raise their error
+        self.checks += 1
+        return code == kernels.VALID
+
+    def is_valid_batch(self, Q) -> np.ndarray:
+        """``is_valid`` of each row of ``Q`` ((m, n) rad) as an (m,) bool array, compiled, on one numba
+        thread; with ``threads`` > 1, batches of ``PARALLEL_ROWS`` rows or more are spread over that many
+        threads (on a busy machine threads cost more than they bring: measure first). The one-thread
+        path runs the same chunked kernel (measured 1.4x faster than a plain loop over the rows)."""
+        Q = as_configurations(Q, self._n)
+        out = np.empty(len(Q), dtype=np.bool_)
+        if len(Q):
+            threads = self.threads if len(Q) >= PARALLEL_ROWS else 1
+            before = numba.get_num_threads()
+            numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+            try:
+                kernels.check_batch(Q, out, *self._args)
+            finally:
+                numba.set_num_threads(before)
+        self.checks += len(Q)
+        return out
+
+    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+        """Whether the straight joint-space segment q0 -> q1 is valid, checked at configurations at most
+        ``resolution`` rad apart on every joint (both ends included), the same states as
+        ``World.motion_valid``, in a raked order (a comb over the whole edge, finer each round), so a
+        collision anywhere on the edge is found after few checks."""
+        a, b = self._array(q0), self._array(q1)
+        if not (isinstance(resolution, (int, float, np.floating)) and resolution > 0 and math.isfinite(resolution)):
+            raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
+        valid, count = kernels.check_segment(a, b, float(resolution), *self._args)
+        if count < 0:  # NaN or infinity: raise World's error for the first bad end
+            as_configuration(a, self._n)
+            as_configuration(b, self._n)
+        self.checks += count
+        return bool(valid)
+
+    def _array(self, q) -> np.ndarray:
+        """``q`` itself when it is already a contiguous float64 (n,) array (finiteness is left to the
+        kernel), else ``as_configuration(q)``."""
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self._n,) and q.flags.c_contiguous:
+            return q
+        return as_configuration(q, self._n)
+
+    def edge_valid(self, q0, q1, resolution: float) -> bool:
+        """Whether the segment q0 -> q1 is valid at OMPL's states: ceil(|q1 - q0| / resolution) equal
+        segments (Euclidean joint-space norm, rad), both ends included, raked. No input checks (``q0``,
+        ``q1``: sequences of n finite floats): for ``planners.motion_validator.EdgeValidator``."""
+        valid, count = kernels.check_edge(np.array(q0, dtype=float), np.array(q1, dtype=float), resolution, *self._args)
+        self.checks += count
+        return bool(valid)
+
+    def why_invalid(self, q) -> str | None:
+        """One sentence saying why ``q`` is invalid (the joint outside its limit, or the deepest
+        colliding pair with its penetration depth), or None when it is valid."""
+        q = as_configuration(q, self._n)
+        outside = limit_violation(q, self.robot, self._lower, self._upper)
+        if outside is not None:
+            return outside
+        found = self.contacts(q)
+        if not found:
+            return None
+        kind, a, b, distance = min(found, key=lambda c: c[3])
+        return contact_sentence(kind, a, b, distance, self.margin)
+
+    def contacts(self, q) -> list[tuple[str, str, str, float]]:
+        """The colliding pairs at ``q`` (joint limits not looked at): (kind "collision" or
+        "self-collision", link, object or link, signed distance in m, negative = penetration, below
+        ``margin``) per pair of shapes, the deepest first. The depth is exact (to 1e-7 m) where a
+        capsule's or sphere's axis stays outside the other solid, else the smallest overlap of the two
+        solids' projections on 4,000 directions (a close upper bound)."""
+        q = as_configuration(q, self._n)
+        if kernels.check_one(q, *self._args) == kernels.VALID:
+            return []
+        rg, sg = self._rg, self._sg
+        shapes, parts = len(rg.link), len(sg.kind)
+        out = np.empty((shapes * parts + len(rg.self_pairs), 3))
+        kernels.contact_bounds(q, rg.dh, rg.link, rg.kind, rg.radius, rg.local, rg.dims, rg.bound, rg.self_pairs,
+                               *self._scene_args, self.margin, out)
+        frames = self.robot.link_frames(q)
+        C, R = np.zeros((shapes, 3)), np.zeros((shapes, 3, 3))
+        kernels.pose_shapes(frames[:, :3, :], rg.link, rg.local, C, R, rg.kind)
+
+        def shape(s: int) -> tuple:
+            return rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s], None
+
+        found = []
+        for row in np.flatnonzero((out[:, 0] < out[:, 2]) | (out[:, 1] <= 0)):
+            if row < shapes * parts:
+                s, o = divmod(int(row), parts)
+                kind, name_a, name_b, other = "collision", rg.names[s], sg.names[o], self._part(sg, o)
+            else:
+                s, t = rg.self_pairs[row - shapes * parts]
+                kind, name_a, name_b, other = "self-collision", rg.names[s], rg.names[t], shape(t)
+            lo, up, r = out[row]
+            depth = r - lo - self.margin if up > 0 else penetration_estimate(shape(s), other)
+            found.append((kind, name_a, name_b, -float(depth)))
+        return sorted(found, key=lambda c: c[3])
+
+    def clearance(self, q, max_distance: float = 1.0) -> float:
+        """A lower bound (m, exact to 1e-7 m) on the smallest distance between the robot's links and
+        the scene at ``q``; ``max_distance`` when nothing is closer. The base against the floor is not
+        counted. Negative means penetrating; the value is then minus the sum of the pair's sweep radii
+        (capsule and sphere radii; -1e-9 m for boxes and cylinders), not the depth."""
+        q = as_configuration(q, self._n)
+        rg, sg = self._rg, self._sg
+        return float(kernels.clearance(q, rg.dh, rg.link, rg.kind, rg.radius, rg.local, rg.dims, rg.bound,
+                                       *self._scene_args, sg.floor, float(max_distance)))
+
+    # ------------------------------------------------------------------ life cycle
+    def close(self) -> None:
+        """Nothing to release (no external resources); kept for the checker protocol."""
+
+    def __enter__(self) -> "FastChecker":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

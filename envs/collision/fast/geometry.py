@@ -1,0 +1,242 @@
+"""Robot and scene geometry as flat arrays for the compiled kernels (``envs.collision.fast.kernels``).
+
+Every collision shape is a convex *core* swept by a sphere of radius ``radius`` (m): a capsule is a
+segment core with its radius, a sphere a point core with its radius; boxes, cylinders and convex mesh
+parts are their own cores, swept by Bullet's margin (below). Two shapes collide when the distance between their cores is
+below the sum of their radii, which the kernels decide exactly with GJK (``envs.collision.fast.gjk``).
+
+The solids are PyBullet's, so that both backends answer the same question. Bullet gives boxes and
+cylinders (the scene's, and the robot's, which ``envs.World`` loads as implicit cylinders) a collision
+margin of ``BULLET_MARGIN`` (1 mm) *inside* their extents: the solid is the box or cylinder shrunk by
+the margin and swept by a sphere of that radius (its edges and corners rounded by 1 mm), which is
+exactly what is built here. Convex mesh parts get the margin *outside*: the hull swept by 1 mm.
+
+Core kinds (``KIND_*``) and per-shape ``dims`` (m): point (0, 0, 0); segment (half-length, 0, 0) along
+the local z axis; box (half extents); cylinder (radius, half-height, 0) along the local z axis; hull
+(0, 0, 0) with its vertices in the scene's vertex array.
+
+Robot shapes are posed in their link's URDF frame (``local``, (S, 3, 4): rotation | centre); scene parts
+in the base frame. Which robot shapes meet the scene and which pairs are checked for self-collision
+follow ``envs.World`` (PyBullet): the fixed base never meets the scene (the world refuses a scene that
+intersects it), and self-collision skips parent-child links and the robot file's ``allowed_collisions``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from envs.collision.protocol import limit_bounds
+from envs.robot import Robot
+from scenes import Scene, quaternion_matrix
+
+KIND_POINT, KIND_SEGMENT, KIND_BOX, KIND_CYLINDER, KIND_HULL = 0, 1, 2, 3, 4
+
+#: Bullet's collision margin (m) for the shapes PyBullet builds from URDF files and createCollisionShape.
+BULLET_MARGIN = 0.001
+
+
+@dataclass(frozen=True, eq=False)
+class RobotGeometry:
+    """The robot's kinematics and collision shapes as arrays (n joints, S shapes, P self pairs).
+
+    ``dh`` (n, 5): d, a, cos(alpha), sin(alpha), offset per joint (m, -, -, rad); ``lower``/``upper`` (n,) rad,
+    the limits as every backend compares them (``envs.collision.protocol.limit_bounds``: widened by a float32 spacing); ``link`` (S,)
+    link index (0 = base); ``kind`` (S,); ``radius`` (S,) m; ``local`` (S, 3, 4) pose in the link frame;
+    ``dims`` (S, 3) m; ``bound`` (S,) radius (m) of a sphere about the pose centre enclosing the shape;
+    ``self_pairs`` (P, 2) shape indices checked against each other; ``names``: link name per shape."""
+
+    dh: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    link: np.ndarray
+    kind: np.ndarray
+    radius: np.ndarray
+    local: np.ndarray
+    dims: np.ndarray
+    bound: np.ndarray
+    self_pairs: np.ndarray
+    names: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class SceneGeometry:
+    """A scene's solids (O parts: one per box, cylinder or sphere, one per convex part of a mesh).
+
+    ``kind`` (O,); ``radius`` (O,) m (spheres); ``rot`` (O, 3, 3) and ``center`` (O, 3): the pose in the
+    base frame;
+    ``dims`` (O, 3) m; ``vstart``/``vcount`` (O,) the part's rows of ``verts`` (V, 3), hull vertices in
+    the base frame; ``bcenter`` (O, 3) / ``bradius`` (O,) an enclosing sphere; ``lo``/``hi`` (O, 3) an
+    axis-aligned bounding box; ``floor`` (O,) bool (role "floor"); ``owner`` (O,) object index;
+    ``names``: object name per part."""
+
+    kind: np.ndarray
+    radius: np.ndarray
+    rot: np.ndarray
+    center: np.ndarray
+    dims: np.ndarray
+    vstart: np.ndarray
+    vcount: np.ndarray
+    verts: np.ndarray
+    bcenter: np.ndarray
+    bradius: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    floor: np.ndarray
+    owner: np.ndarray
+    names: tuple[str, ...]
+
+
+def robot_geometry(robot: Robot) -> RobotGeometry:
+    """The arrays of ``robot``'s kinematics and collision shapes (see ``RobotGeometry``)."""
+    link, kind, radius, local, dims, bound, names = [], [], [], [], [], [], []
+    for i, lk in enumerate(robot.links):
+        for shape in lk.shapes:
+            pose = np.asarray(shape.pose, dtype=float)
+            if shape.kind == "box":  # margin inside: rounded edges
+                k, r, dm = KIND_BOX, BULLET_MARGIN, _shrunk(np.asarray(shape.dims, dtype=float) / 2.0)
+                b = float(np.linalg.norm(dm)) + r
+            elif shape.kind == "sphere":
+                k, r, dm = KIND_POINT, float(shape.dims[0]), np.zeros(3)
+                b = r
+            elif shape.kind == "capsule":
+                k, r, dm = KIND_SEGMENT, float(shape.dims[0]), np.array([shape.dims[1] / 2.0, 0.0, 0.0])
+                b = r + dm[0]
+            else:  # cylinder (implicit in World): margin inside, rounded edges
+                k, r = KIND_CYLINDER, BULLET_MARGIN
+                dm = _shrunk(np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0]))
+                b = float(np.hypot(dm[0], dm[1])) + r
+            link.append(i)
+            kind.append(k)
+            radius.append(r)
+            local.append(pose[:3, :4])
+            dims.append(dm)
+            bound.append(b)
+            names.append(lk.name)
+    index = {lk.name: i for i, lk in enumerate(robot.links)}
+    allowed = {frozenset((index[a], index[b])) for a, b in robot.allowed_collisions}
+    pairs = [
+        (s, t)
+        for s in range(len(link)) for t in range(s + 1, len(link))
+        if abs(link[s] - link[t]) >= 2 and frozenset((link[s], link[t])) not in allowed
+    ]
+    dh = np.stack([robot.d, robot.a, np.cos(robot.alpha), np.sin(robot.alpha), robot.offset], axis=1).astype(float)
+    lower, upper = limit_bounds(robot.lower, robot.upper)
+    return RobotGeometry(
+        dh=np.ascontiguousarray(dh), lower=np.ascontiguousarray(lower), upper=np.ascontiguousarray(upper),
+        link=np.array(link, dtype=np.int64), kind=np.array(kind, dtype=np.int64), radius=np.array(radius),
+        local=np.ascontiguousarray(np.array(local)), dims=np.array(dims), bound=np.array(bound),
+        self_pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), names=tuple(names),
+    )
+
+
+def scene_geometry(scene: Scene) -> SceneGeometry:
+    """The arrays of ``scene``'s solids (see ``SceneGeometry``)."""
+    rows: list[tuple] = []  # kind, radius, pose (3, 4), dims (3,), hull vertices or None, floor, owner
+    for j, obj in enumerate(scene.objects):
+        pose = np.zeros((3, 4))
+        pose[:, :3] = quaternion_matrix(obj.orientation)
+        pose[:, 3] = obj.position
+        floor = obj.role == "floor"
+        if obj.type == "box":  # margin inside: rounded edges
+            rows.append((KIND_BOX, BULLET_MARGIN, pose, _shrunk(np.asarray(obj.size, dtype=float) / 2.0), None, floor, j))
+        elif obj.type == "cylinder":
+            r, h = obj.size
+            rows.append((KIND_CYLINDER, BULLET_MARGIN, pose, _shrunk(np.array([r, h / 2.0, 0.0])),
+                         None, floor, j))
+        elif obj.type == "sphere":
+            rows.append((KIND_POINT, float(obj.size[0]), pose, np.zeros(3), None, floor, j))
+        else:
+            for part in obj.mesh.parts:
+                world = obj.mesh.vertices[part] @ pose[:, :3].T + pose[:, 3]
+                part_pose = np.zeros((3, 4))
+                part_pose[:, :3] = np.eye(3)
+                part_pose[:, 3] = world.mean(axis=0)
+                rows.append((KIND_HULL, BULLET_MARGIN, part_pose, np.zeros(3), world, floor, j))  # margin outside
+    count = len(rows)
+    verts, vstart, vcount = [], np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.int64)
+    bcenter, bradius = np.zeros((count, 3)), np.zeros(count)
+    lo, hi = np.zeros((count, 3)), np.zeros((count, 3))
+    total = 0
+    for o, (kind, radius, pose, dims, hull, _, _) in enumerate(rows):
+        centre = pose[:, 3]
+        if kind == KIND_HULL:
+            vstart[o], vcount[o] = total, len(hull)
+            verts.append(hull)
+            total += len(hull)
+            lo[o], hi[o] = hull.min(axis=0) - radius, hull.max(axis=0) + radius
+            bradius[o] = float(np.max(np.linalg.norm(hull - centre, axis=1))) + radius
+        else:
+            half = _aabb_half(kind, radius, pose[:, :3], dims)
+            lo[o], hi[o] = centre - half, centre + half
+            bradius[o] = radius + {KIND_BOX: float(np.linalg.norm(dims)), KIND_CYLINDER: float(np.hypot(dims[0], dims[1])),
+                                   KIND_POINT: 0.0}[kind]
+        bcenter[o] = centre
+    return SceneGeometry(
+        kind=np.array([r[0] for r in rows], dtype=np.int64), radius=np.array([r[1] for r in rows], dtype=float),
+        rot=np.ascontiguousarray(np.array([r[2][:, :3] for r in rows], dtype=float).reshape(count, 3, 3)),
+        center=np.ascontiguousarray(np.array([r[2][:, 3] for r in rows], dtype=float).reshape(count, 3)),
+        dims=np.array([r[3] for r in rows], dtype=float).reshape(count, 3), vstart=vstart, vcount=vcount,
+        verts=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 3))),
+        bcenter=bcenter, bradius=bradius, lo=lo, hi=hi,
+        floor=np.array([r[5] for r in rows], dtype=np.bool_), owner=np.array([r[6] for r in rows], dtype=np.int64),
+        names=tuple(scene.objects[r[6]].name for r in rows),
+    )
+
+
+def _shrunk(half: np.ndarray) -> np.ndarray:
+    """Half extents less Bullet's inside margin (never below zero)."""
+    return np.maximum(np.asarray(half, dtype=float) - BULLET_MARGIN, 0.0)
+
+
+def _aabb_half(kind: int, radius: float, rot: np.ndarray, dims: np.ndarray) -> np.ndarray:
+    if kind == KIND_POINT:
+        return np.full(3, radius)
+    if kind == KIND_BOX:
+        return np.abs(rot) @ dims + radius
+    axis = rot[:, 2]  # cylinder
+    return np.abs(axis) * dims[1] + dims[0] * np.sqrt(np.maximum(0.0, 1.0 - axis * axis)) + radius
+
+
+# ---------------------------------------------------------------------- penetration depth (messages only)
+def _support(kind: int, radius: float, pose: np.ndarray, dims: np.ndarray, hull, dirs: np.ndarray) -> np.ndarray:
+    """Support values max over the shape of u . x for unit directions ``dirs`` (K, 3) in the base frame."""
+    rot, centre = pose[:, :3], pose[:, 3]
+    local = dirs @ rot  # directions in the shape frame
+    if kind == KIND_HULL:
+        return np.max(dirs @ hull.T, axis=1)
+    value = dirs @ centre + radius
+    if kind == KIND_SEGMENT:
+        value = value + dims[0] * np.abs(local[:, 2])
+    elif kind == KIND_BOX:
+        value = value + np.abs(local) @ dims
+    elif kind == KIND_CYLINDER:
+        value = value + dims[1] * np.abs(local[:, 2]) + dims[0] * np.hypot(local[:, 0], local[:, 1])
+    return value
+
+
+def penetration_estimate(a: tuple, b: tuple, samples: int = 4000) -> float:
+    """Approximate penetration depth (m, >= 0) of two overlapping shapes, each given as (kind, radius,
+    pose (3, 4), dims (3,), hull vertices or None): the smallest overlap of their projections over the
+    shapes' own axes, their cross products, the hulls' face normals and ``samples`` directions spread
+    over the sphere (exact for two boxes or box and hull, an upper bound close to the depth
+    otherwise). For messages only."""
+    k = np.arange(samples) + 0.5
+    phi = np.arccos(1 - 2 * k / samples)
+    theta = np.pi * (1 + 5**0.5) * k
+    dirs = [np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], axis=1)]
+    axes = [shape[2][:, :3].T for shape in (a, b)]
+    dirs += axes + [np.cross(u, v) for u in axes[0] for v in axes[1]]
+    for shape in (a, b):
+        if shape[0] == KIND_HULL and len(shape[4]) >= 4:
+            from scipy.spatial import ConvexHull
+
+            dirs.append(ConvexHull(shape[4]).equations[:, :3])
+    dirs.append(a[2][None, :, 3] - b[2][None, :, 3])
+    D = np.concatenate([np.reshape(d, (-1, 3)) for d in dirs])
+    norms = np.linalg.norm(D, axis=1)
+    D = D[norms > 1e-9] / norms[norms > 1e-9, None]
+    D = np.concatenate([D, -D])
+    overlap = _support(*a, D) + _support(*b, -D)
+    return float(max(0.0, np.min(overlap)))

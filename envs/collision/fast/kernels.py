@@ -1,0 +1,423 @@
+"""Compiled collision kernels (numba, cached on disk): forward kinematics, broad phase, and the
+validity of one configuration, a batch, or a straight joint-space motion (narrow phase:
+``envs.collision.fast.gjk``).
+
+The arrays come from ``envs.collision.fast.geometry`` (see its docstring for kinds and dims). Robot arrays, in
+this order as ``*robot``: dh (n, 5), lower (n,), upper (n,), link (S,), kind (S,), radius (S,),
+local (S, 3, 4), dims (S, 3), bound (S,), self_pairs (P, 2). Scene arrays as ``*scene``: kind (O,),
+radius (O,), rot (O, 3, 3), center (O, 3), dims (O, 3), vstart (O,), vcount (O,), verts (V, 3),
+lo (O, 3), hi (O, 3). ``margin`` (m): a pair closer than this counts as a collision (0: touching is
+allowed, penetration is not).
+
+Result codes of ``check``: 0 valid, 1 outside the joint limits, 2 robot-scene collision,
+3 self-collision.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from envs.collision.fast.geometry import KIND_POINT as POINT
+from envs.collision.fast.gjk import BOX, HULL, SEGMENT, collides, gjk
+
+VALID, LIMITS, SCENE, SELF = 0, 1, 2, 3
+
+
+# ---------------------------------------------------------------------- kinematics
+@njit(cache=True)
+def link_frames(q, dh, L):
+    """URDF link frames 0..n of configuration ``q`` into ``L`` ((n+1, 3, 4): rotation | origin)."""
+    for r in range(3):
+        for c in range(4):
+            L[0, r, c] = 1.0 if r == c else 0.0
+    # T: the current DH frame, starting at the base
+    t00, t01, t02, t03 = 1.0, 0.0, 0.0, 0.0
+    t10, t11, t12, t13 = 0.0, 1.0, 0.0, 0.0
+    t20, t21, t22, t23 = 0.0, 0.0, 1.0, 0.0
+    for i in range(q.shape[0]):
+        th = q[i] + dh[i, 4]
+        c, s = math.cos(th), math.sin(th)
+        # link frame i+1 = T Rz(theta)
+        x0, x1, x2 = c * t00 + s * t01, c * t10 + s * t11, c * t20 + s * t21
+        y0, y1, y2 = -s * t00 + c * t01, -s * t10 + c * t11, -s * t20 + c * t21
+        L[i + 1, 0, 0], L[i + 1, 1, 0], L[i + 1, 2, 0] = x0, x1, x2
+        L[i + 1, 0, 1], L[i + 1, 1, 1], L[i + 1, 2, 1] = y0, y1, y2
+        L[i + 1, 0, 2], L[i + 1, 1, 2], L[i + 1, 2, 2] = t02, t12, t22
+        L[i + 1, 0, 3], L[i + 1, 1, 3], L[i + 1, 2, 3] = t03, t13, t23
+        # next DH frame = link frame Tz(d) Tx(a) Rx(alpha)
+        d, a, ca, sa = dh[i, 0], dh[i, 1], dh[i, 2], dh[i, 3]
+        t03, t13, t23 = t03 + d * t02 + a * x0, t13 + d * t12 + a * x1, t23 + d * t22 + a * x2
+        t00, t10, t20 = x0, x1, x2
+        n01, n11, n21 = ca * y0 + sa * t02, ca * y1 + sa * t12, ca * y2 + sa * t22
+        n02, n12, n22 = -sa * y0 + ca * t02, -sa * y1 + ca * t12, -sa * y2 + ca * t22
+        t01, t11, t21, t02, t12, t22 = n01, n11, n21, n02, n12, n22
+
+
+@njit(cache=True)
+def pose_shapes(L, link, local, C, R, kind):
+    """World centres ``C`` (S, 3) and rotations ``R`` (S, 3, 3) of the robot shapes from link frames;
+    for segments only the axis (column 2) is written, for points no rotation (nothing reads the rest)."""
+    for s in range(link.shape[0]):
+        k = link[s]
+        first = 0 if kind[s] >= BOX else (2 if kind[s] == SEGMENT else 3)
+        for r in range(3):
+            C[s, r] = L[k, r, 0] * local[s, 0, 3] + L[k, r, 1] * local[s, 1, 3] + L[k, r, 2] * local[s, 2, 3] + L[k, r, 3]
+            for c in range(first, 3):
+                R[s, r, c] = L[k, r, 0] * local[s, 0, c] + L[k, r, 1] * local[s, 1, c] + L[k, r, 2] * local[s, 2, c]
+
+
+# ---------------------------------------------------------------------- broad phase
+@njit(cache=True)
+def point_part_distance(x, y, z, o, skind, sradius, srot, scenter, sdims, slo, shi):
+    """A lower bound (exact for spheres, boxes, cylinders) on the distance (m) from a point to part o
+    (its core swept by its radius; a hull's box includes its radius); 0 inside."""
+    dx, dy, dz = x - scenter[o, 0], y - scenter[o, 1], z - scenter[o, 2]
+    k = skind[o]
+    if k == POINT:
+        return max(0.0, math.sqrt(dx * dx + dy * dy + dz * dz) - sradius[o])
+    if k == HULL:
+        ex = max(slo[o, 0] - x, 0.0, x - shi[o, 0])
+        ey = max(slo[o, 1] - y, 0.0, y - shi[o, 1])
+        ez = max(slo[o, 2] - z, 0.0, z - shi[o, 2])
+        return math.sqrt(ex * ex + ey * ey + ez * ez)
+    lx = dx * srot[o, 0, 0] + dy * srot[o, 1, 0] + dz * srot[o, 2, 0]
+    ly = dx * srot[o, 0, 1] + dy * srot[o, 1, 1] + dz * srot[o, 2, 1]
+    lz = dx * srot[o, 0, 2] + dy * srot[o, 1, 2] + dz * srot[o, 2, 2]
+    if k == BOX:
+        ex, ey, ez = max(abs(lx) - sdims[o, 0], 0.0), max(abs(ly) - sdims[o, 1], 0.0), max(abs(lz) - sdims[o, 2], 0.0)
+        return max(0.0, math.sqrt(ex * ex + ey * ey + ez * ez) - sradius[o])
+    er = max(math.sqrt(lx * lx + ly * ly) - sdims[o, 0], 0.0)  # cylinder
+    ez = max(abs(lz) - sdims[o, 1], 0.0)
+    return max(0.0, math.sqrt(er * er + ez * ez) - sradius[o])
+
+
+# ---------------------------------------------------------------------- one configuration
+@njit(cache=True)
+def segment_distance(C, R, D, kind, s, t):
+    """Exact distance (m) between two point or segment cores ``s`` and ``t`` of the same arrays
+    (Ericson 5.1.9, closest points of two segments)."""
+    hs = D[s, 0] if kind[s] == SEGMENT else 0.0
+    ht = D[t, 0] if kind[t] == SEGMENT else 0.0
+    # segment s: C[s] + u * R[s, :, 2], u in [-hs, hs]; segment t likewise with v
+    ux, uy, uz = R[s, 0, 2], R[s, 1, 2], R[s, 2, 2]
+    vx, vy, vz = R[t, 0, 2], R[t, 1, 2], R[t, 2, 2]
+    rx, ry, rz = C[s, 0] - C[t, 0], C[s, 1] - C[t, 1], C[s, 2] - C[t, 2]
+    b = ux * vx + uy * vy + uz * vz
+    c = ux * rx + uy * ry + uz * rz
+    f = vx * rx + vy * ry + vz * rz
+    denom = 1.0 - b * b  # unit directions
+    u = 0.0
+    if denom > 1e-12 and hs > 0.0:
+        u = min(max((b * f - c) / denom, -hs), hs)
+    v = b * u + f
+    if v < -ht or v > ht:
+        v = min(max(v, -ht), ht)
+        u = min(max(b * v - c, -hs), hs)
+    dx = rx + u * ux - v * vx
+    dy = ry + u * uy - v * vy
+    dz = rz + u * uz - v * vz
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True)
+def segment_box_distance(C, R, D, kind, s, BC, BR, BD, o, T):
+    """Exact distance (m) from point or segment core ``s`` (arrays C, R, D) to the solid box core ``o``
+    (arrays BC, BR, BD; 0 when they meet). In the box frame the squared distance along the segment,
+    sum_j max(|p_j(t)| - h_j, 0)^2, is a convex piecewise quadratic in t in [0, 1]: it is minimised
+    exactly on each piece between the t where a coordinate crosses a face plane. ``T`` (>= 8,) is
+    scratch."""
+    h = D[s, 0] if kind[s] == SEGMENT else 0.0
+    ax = ay = az = dx = dy = dz = 0.0
+    for j in range(3):  # segment start and direction in the box frame
+        lj = ((C[s, 0] - h * R[s, 0, 2] - BC[o, 0]) * BR[o, 0, j] + (C[s, 1] - h * R[s, 1, 2] - BC[o, 1]) * BR[o, 1, j]
+              + (C[s, 2] - h * R[s, 2, 2] - BC[o, 2]) * BR[o, 2, j])
+        vj = 2.0 * h * (R[s, 0, 2] * BR[o, 0, j] + R[s, 1, 2] * BR[o, 1, j] + R[s, 2, 2] * BR[o, 2, j])
+        if j == 0:
+            ax, dx = lj, vj
+        elif j == 1:
+            ay, dy = lj, vj
+        else:
+            az, dz = lj, vj
+    # breakpoints in (0, 1), sorted by insertion
+    n = 2
+    T[0], T[1] = 0.0, 1.0
+    for j in range(3):
+        aj = ax if j == 0 else (ay if j == 1 else az)
+        dj = dx if j == 0 else (dy if j == 1 else dz)
+        if dj == 0.0:
+            continue
+        for sign in (-1.0, 1.0):
+            t = (sign * BD[o, j] - aj) / dj
+            if 0.0 < t < 1.0:
+                T[n] = t
+                n += 1
+    for i in range(1, n):
+        v = T[i]
+        k = i - 1
+        while k >= 0 and T[k] > v:
+            T[k + 1] = T[k]
+            k -= 1
+        T[k + 1] = v
+    best = np.inf
+    for i in range(n - 1):
+        t0, t1 = T[i], T[i + 1]
+        tm = 0.5 * (t0 + t1)
+        qa = qb = qc = 0.0  # f(t) = qa t^2 + qb t + qc on this piece
+        for j in range(3):
+            aj = ax if j == 0 else (ay if j == 1 else az)
+            dj = dx if j == 0 else (dy if j == 1 else dz)
+            pj = aj + tm * dj
+            if pj > BD[o, j]:
+                e = aj - BD[o, j]
+            elif pj < -BD[o, j]:
+                e = aj + BD[o, j]
+            else:
+                continue
+            qa += dj * dj
+            qb += 2.0 * e * dj
+            qc += e * e
+        t = t0
+        if qa > 0.0:
+            t = min(max(-qb / (2.0 * qa), t0), t1)
+        value = min(qa * t * t + qb * t + qc, qa * t0 * t0 + qb * t0 + qc, qa * t1 * t1 + qb * t1 + qc)
+        if value < best:
+            best = value
+    return math.sqrt(max(best, 0.0))
+
+
+@njit(cache=True)
+def shape_boxes(link, bound, C, box):
+    """Axis-aligned boxes ``box`` (S, 6: lo, hi) of the shapes' bounding spheres and their union over
+    the moving links (returned as lo x, y, z, hi x, y, z)."""
+    ax, ay, az, bx, by, bz = np.inf, np.inf, np.inf, -np.inf, -np.inf, -np.inf
+    for s in range(link.shape[0]):
+        for j in range(3):
+            box[s, j] = C[s, j] - bound[s]
+            box[s, 3 + j] = C[s, j] + bound[s]
+        if link[s] != 0:
+            ax, ay, az = min(ax, box[s, 0]), min(ay, box[s, 1]), min(az, box[s, 2])
+            bx, by, bz = max(bx, box[s, 3]), max(by, box[s, 4]), max(bz, box[s, 5])
+    return ax, ay, az, bx, by, bz
+
+
+@njit(cache=True, inline="always")
+def _apart(box, s, lo, hi, o, margin):
+    return (box[s, 0] - hi[o, 0] >= margin or lo[o, 0] - box[s, 3] >= margin or box[s, 1] - hi[o, 1] >= margin
+            or lo[o, 1] - box[s, 4] >= margin or box[s, 2] - hi[o, 2] >= margin or lo[o, 2] - box[s, 5] >= margin)
+
+
+@njit(cache=True)
+def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+          skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box):
+    """Result code (``VALID``, ``LIMITS``, ``SCENE``, ``SELF``) of configuration ``q``; ``L``, ``C``,
+    ``R``, ``W``, ``keep``, ``box`` are scratch arrays (see ``scratch``).
+
+    Scene parts: the moving links' bounding box against the part's, then each shape's bounding sphere
+    (its box, then the exact sphere-part distance), then the exact distance: closed-form for a capsule
+    or sphere against a box, GJK otherwise. Self pairs: bounding spheres, then closed-form distances
+    for capsule/sphere pairs and a box against a capsule or sphere, GJK otherwise."""
+    for i in range(q.shape[0]):
+        if not (lower[i] <= q[i] <= upper[i]):
+            return LIMITS
+    link_frames(q, dh, L)
+    pose_shapes(L, link, local, C, R, kind)
+    ax, ay, az, bx, by, bz = shape_boxes(link, bound, C, box)
+    for o in range(skind.shape[0]):
+        if (ax - shi[o, 0] >= margin or slo[o, 0] - bx >= margin or ay - shi[o, 1] >= margin
+                or slo[o, 1] - by >= margin or az - shi[o, 2] >= margin or slo[o, 2] - bz >= margin):
+            continue
+        for s in range(link.shape[0]):
+            if link[s] == 0 or _apart(box, s, slo, shi, o, margin):
+                continue  # the fixed base never meets the scene (the world refuses such scenes)
+            if point_part_distance(C[s, 0], C[s, 1], C[s, 2], o, skind, sradius, srot, scenter, sdims, slo,
+                                   shi) >= bound[s] + margin:
+                continue
+            r = radius[s] + sradius[o] + margin
+            if kind[s] <= SEGMENT and skind[o] == BOX:
+                if segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0]) < r:
+                    return SCENE
+                continue
+            lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
+                         True, W, keep)
+            if collides(lo, up, r):
+                return SCENE
+    for p in range(pairs.shape[0]):
+        s, t = pairs[p, 0], pairs[p, 1]
+        dx, dy, dz = C[s, 0] - C[t, 0], C[s, 1] - C[t, 1], C[s, 2] - C[t, 2]
+        reach = bound[s] + bound[t] + margin
+        if dx * dx + dy * dy + dz * dz >= reach * reach:
+            continue
+        r = radius[s] + radius[t] + margin
+        if kind[s] <= SEGMENT and kind[t] <= SEGMENT:
+            if segment_distance(C, R, dims, kind, s, t) < r:
+                return SELF
+            continue
+        if kind[s] == BOX and kind[t] <= SEGMENT:
+            if segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0]) < r:
+                return SELF
+            continue
+        lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
+        if collides(lo, up, r):
+            return SELF
+    return VALID
+
+
+@njit(cache=True)
+def scratch(n, shapes):
+    """Scratch arrays for ``check``: link frames, shape centres and rotations, simplex, indices, boxes."""
+    return (np.empty((n + 1, 3, 4)), np.empty((shapes, 3)), np.empty((shapes, 3, 3)), np.empty((8, 3)),
+            np.empty(6, dtype=np.int64), np.empty((shapes, 6)))
+
+
+@njit(cache=True)
+def check_one(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+              skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``check`` with its own scratch arrays."""
+    L, C, R, W, keep, box = scratch(q.shape[0], link.shape[0])
+    return check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                 skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box)
+
+
+_CHUNK = 64
+
+
+@njit(cache=True)
+def check_rows(Q, out, start, stop, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+               skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``out[i] = check(Q[i]) == VALID`` for rows ``start``..``stop - 1`` of ``Q`` (m, n), one thread
+    (the chunk worker of ``check_batch``)."""
+    L, C, R, W, keep, box = scratch(Q.shape[1], link.shape[0])
+    for i in range(start, stop):
+        out[i] = check(Q[i], dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
+                       srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) == VALID
+
+
+@njit(cache=True, parallel=True)
+def check_batch(Q, out, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``check_rows`` over all rows of ``Q`` in chunks spread over numba's threads."""
+    m = Q.shape[0]
+    chunks = (m + _CHUNK - 1) // _CHUNK
+    for c in prange(chunks):
+        check_rows(Q, out, c * _CHUNK, min(m, (c + 1) * _CHUNK), dh, lower, upper, link, kind, radius, local, dims,
+                   bound, pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin)
+
+
+@njit(cache=True)
+def check_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                 skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """Whether the states a + (b - a) k / steps, k = 0..steps, are all valid, checked raked: both ends,
+    then the odd multiples of the largest power of two below ``steps``, then of half of it, and so on,
+    so each round is a comb of states spread over the whole edge, each finer than the last. Returns
+    (valid, states checked)."""
+    L, C, R, W, keep, box = scratch(a.shape[0], link.shape[0])
+    q = np.empty(a.shape[0])
+    count = 0
+    stride = 1
+    while stride * 2 < steps:
+        stride *= 2
+    for end in range(2):
+        kk = 0 if end == 0 else steps
+        for i in range(a.shape[0]):
+            q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
+        count += 1
+        if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                 scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+            return False, count
+    while stride >= 1:
+        for kk in range(stride, steps, 2 * stride):
+            for i in range(a.shape[0]):
+                q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
+            count += 1
+            if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                     scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+                return False, count
+        stride //= 2
+    return True, count
+
+
+@njit(cache=True)
+def contact_bounds(q, dh, link, kind, radius, local, dims, bound, pairs,
+                   skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, out):
+    """GJK bounds for every pair that ``check`` looks at, for explaining a collision: ``out`` (S * O + P, 3)
+    gets (lower, upper, radius + margin) per robot-shape/part pair (row s * O + o; NaN where the pair is
+    skipped or provably apart) and then per self pair."""
+    L, C, R, W, keep, box = scratch(q.shape[0], link.shape[0])
+    link_frames(q, dh, L)
+    pose_shapes(L, link, local, C, R, kind)
+    O = skind.shape[0]
+    out[:] = np.nan
+    for s in range(link.shape[0]):
+        if link[s] == 0:
+            continue
+        for o in range(O):
+            if point_part_distance(C[s, 0], C[s, 1], C[s, 2], o, skind, sradius, srot, scenter, sdims, slo, shi) >= bound[s] + margin:
+                continue
+            r = radius[s] + sradius[o] + margin
+            lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
+                         False, W, keep)
+            out[s * O + o, 0], out[s * O + o, 1], out[s * O + o, 2] = lo, up, r
+    base = link.shape[0] * O
+    for p in range(pairs.shape[0]):
+        s, t = pairs[p, 0], pairs[p, 1]
+        r = radius[s] + radius[t] + margin
+        lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, False, W, keep)
+        out[base + p, 0], out[base + p, 1], out[base + p, 2] = lo, up, r
+
+
+@njit(cache=True)
+def clearance(q, dh, link, kind, radius, local, dims, bound,
+              skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, sfloor, max_distance):
+    """A lower bound (m) on the smallest distance between the robot's shapes and the scene parts (the
+    base against floor parts not counted), capped at ``max_distance``. Where two cores intersect the
+    pair counts as -(its sweep radius), or -1e-9 m for unrounded shapes: negative means penetrating."""
+    L, C, R, W, keep, box = scratch(q.shape[0], link.shape[0])
+    link_frames(q, dh, L)
+    pose_shapes(L, link, local, C, R, kind)
+    best = max_distance
+    for s in range(link.shape[0]):
+        for o in range(skind.shape[0]):
+            if link[s] == 0 and sfloor[o]:
+                continue
+            near = point_part_distance(C[s, 0], C[s, 1], C[s, 2], o, skind, sradius, srot, scenter, sdims, slo, shi)
+            if near - bound[s] >= best:
+                continue
+            r = radius[s] + sradius[o]
+            lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
+                         False, W, keep)
+            d = lo - r if up > 0.0 else -max(r, 1e-9)
+            if d < best:
+                best = d
+    return best
+
+
+@njit(cache=True)
+def check_edge(a, b, resolution, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+               skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``check_motion`` with OMPL's state count: ceil(|b - a| / resolution) segments (Euclidean norm,
+    rad), at least one. Returns (valid, states checked)."""
+    total = 0.0
+    for i in range(a.shape[0]):
+        total += (b[i] - a[i]) ** 2
+    steps = max(1, int(math.ceil(math.sqrt(total) / resolution)))
+    return check_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                        skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin)
+
+
+@njit(cache=True)
+def check_segment(a, b, resolution, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                  skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``check_motion`` with World's state count: ceil(max_i |b_i - a_i| / resolution) segments, at
+    least one. Returns (valid, states checked), or (False, -1) without checking anything when ``a`` or
+    ``b`` holds NaN or infinity."""
+    largest = 0.0
+    for i in range(a.shape[0]):
+        if not (math.isfinite(a[i]) and math.isfinite(b[i])):
+            return False, -1
+        largest = max(largest, abs(b[i] - a[i]))
+    steps = max(1, int(math.ceil(largest / resolution)))
+    return check_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                        skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin)

@@ -1,0 +1,97 @@
+"""The collision-checker protocol: what planners, seeding, retiming, learning and the env may ask of
+a world, whatever answers it (PyBullet's ``envs.World``, the compiled fast backend, or a stand-in).
+
+A configuration ``q`` is an (n,) float array in radians (n = ``robot.dof``); a batch ``Q`` is (m, n).
+A configuration is *valid* when it lies inside the joint limits (inclusive, within float32 rounding)
+and no link of the robot penetrates another non-adjacent link (other than the robot file's allowed
+pairs) or an object of the scene. Every method that takes a configuration raises ``ValueError`` with
+one sentence for NaN, infinity, a wrong shape or a non-numeric dtype.
+
+Adding a backend: implement these members (a class need not inherit from anything) and add a branch
+to ``envs.collision.factory.make_checker``. This module imports no backend.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from envs.robot.model import Robot
+    from scenes import Scene
+
+#: Joint-space step (rad, largest joint displacement between two checks) of ``motion_valid``.
+DEFAULT_RESOLUTION = 0.01
+
+def limit_bounds(lower, upper) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds a backend compares configurations with: the joint limits ``lower``, ``upper`` ((n,)
+    rad) widened by one float32 spacing of each limit (2.4e-7 rad at pi). A float32 copy of a limit
+    (observations, torch samplers, files written in single precision) differs from it by up to half
+    that spacing and still counts as inside; nothing measurably outside the limits does."""
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    return lo - _float32_spacing(lo), hi + _float32_spacing(hi)
+
+
+def _float32_spacing(values: np.ndarray) -> np.ndarray:
+    return np.spacing(np.abs(values).astype(np.float32)).astype(float)
+
+
+@runtime_checkable
+class CollisionChecker(Protocol):
+    """What a collision checker offers (see the module docstring for validity and input checks).
+
+    ``robot``: the ``envs.Robot`` checked; ``scene``: the current ``scenes.Scene``; ``checks``: the
+    number of configurations checked so far (``is_valid`` calls, each row of ``is_valid_batch`` and each
+    state ``motion_valid`` looked at), which planners report."""
+
+    robot: "Robot"
+    scene: "Scene"
+    checks: int
+
+    def set_scene(self, scene: "Scene | str") -> None:
+        """Replace the cell (a ``Scene`` or a scene name/path)."""
+
+    def is_valid(self, q) -> bool:
+        """Whether ``q`` ((n,) rad) is valid."""
+
+    def is_valid_batch(self, Q) -> np.ndarray:
+        """Validity of each row of ``Q`` ((m, n) rad) as an (m,) bool array."""
+
+    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+        """Whether the straight joint-space segment q0 -> q1 is valid at configurations at most
+        ``resolution`` rad apart on every joint, both ends included."""
+
+    def why_invalid(self, q) -> str | None:
+        """One sentence saying why ``q`` is invalid (the joint and its limit, or the two parts in
+        contact), or None when it is valid."""
+
+    def clearance(self, q, max_distance: float = 1.0) -> float:
+        """Smallest distance (m) between the robot's moving links and the scene at ``q`` (negative when
+        penetrating), at most ``max_distance``."""
+
+    def close(self) -> None:
+        """Release what the checker holds (idempotent)."""
+
+    def __enter__(self) -> "CollisionChecker": ...
+
+    def __exit__(self, *exc) -> None: ...
+
+
+def bisection_order(steps: int) -> list[int]:
+    """0..steps with the ends first, then midpoints of ever finer halves (finds collisions early)."""
+    order = [0, steps]
+    seen = {0, steps}
+    queue = [(0, steps)]
+    while queue:
+        nxt = []
+        for lo, hi in queue:
+            if hi - lo < 2:
+                continue
+            mid = (lo + hi) // 2
+            if mid not in seen:
+                seen.add(mid)
+                order.append(mid)
+            nxt += [(lo, mid), (mid, hi)]
+        queue = nxt
+    return order

@@ -1,0 +1,289 @@
+"""The robot model: a serial arm described by a TOML file (standard DH table, limits, inertials,
+collision shapes), with forward kinematics in numpy. The file is read by ``envs.robot.robot_file``, the URDF
+for PyBullet written by ``envs.robot.urdf``, the analytic IK is ``envs.robot.kinematics``.
+
+Frames (all metres, 4x4 homogeneous transforms):
+
+* DH frame ``i`` (i = 0..n) follows the standard convention
+  ``T_{i-1,i} = Rz(q_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; DH frame 0 is the base, DH frame n the
+  flange (ABB's ``tool0`` for the IRB140 files shipped here).
+* URDF link frame ``i`` (link ``i`` moves with joint ``i``) is DH frame ``i-1`` rotated by
+  ``q_i + offset_i`` about its z axis, so that each URDF joint turns about its own z axis. The flange is
+  a fixed child link ``tool0`` of the last link.
+
+Collision shapes and inertials are declared in the file in the base frame with the robot at q = 0 and
+are transformed into URDF link frames here.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from envs.robot.parts import SHAPE_TYPES, CollisionShape, Link  # noqa: F401 (re-exported)
+from envs.robot.transforms import dh, rotz
+
+#: Named frames beyond the links, as functions of the number of joints n giving the index in the
+#: stack of links 0..n, flange (n + 1), wrist (n + 2); "shoulder" is link 2.
+_NAMED_FRAMES = {
+    "tool0": lambda n: n + 1,
+    "flange": lambda n: n + 1,
+    "wrist": lambda n: n + 2,
+    "shoulder": lambda n: 2,
+}
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A serial arm with revolute joints, loaded from a TOML description (see ``envs/robot/data/``).
+
+    Arrays of shape (n,) hold one value per joint, in SI units (rad, rad/s, rad/s^2, N m).
+    """
+
+    name: str
+    description: str
+    source: str
+    joint_names: tuple[str, ...]
+    d: np.ndarray
+    a: np.ndarray
+    alpha: np.ndarray
+    offset: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    max_velocity: np.ndarray
+    max_acceleration: np.ndarray
+    max_torque: np.ndarray
+    links: tuple[Link, ...]
+    allowed_collisions: tuple[tuple[str, str], ...]
+    payload: float = 0.0
+    _urdf_cache: dict = field(default_factory=dict, repr=False, compare=False)
+    _dynamics_cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def load(cls, name_or_path: str | os.PathLike = "irb140") -> "Robot":
+        """Load a robot by name (a file shipped in ``envs/robot/data/``, e.g. ``"irb140"``,
+        ``"irb140-thesis"``) or from a path to a TOML file.
+
+        Raises ``RobotFileError`` (a ``ValueError``) naming the file and key for a malformed file, and
+        ``FileNotFoundError`` listing the shipped names for an unknown one.
+        """
+        from envs.robot.robot_file import read_robot_file
+
+        return cls(**read_robot_file(name_or_path))
+
+    @staticmethod
+    def names() -> list[str]:
+        """Names of the robot files shipped with cellplan."""
+        from envs.robot.robot_file import shipped_names
+
+        return shipped_names()
+
+    # ------------------------------------------------------------------ kinematics
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return len(self.joint_names)
+
+    @property
+    def home(self) -> np.ndarray:
+        """The home configuration q = 0 (rad), shape (n,)."""
+        return np.zeros(self.dof)
+
+    def dh_frames(self, q: np.ndarray) -> np.ndarray:
+        """DH frames 0..n in the base frame for configuration(s) ``q`` of shape (..., n).
+
+        Returns (..., n + 1, 4, 4); element 0 is the identity (base), element n the flange.
+        """
+        q = self._check_q(q)
+        batch = q.shape[:-1]
+        frames = np.empty(batch + (self.dof + 1, 4, 4))
+        current = np.broadcast_to(np.eye(4), batch + (4, 4)).copy()
+        frames[..., 0, :, :] = current
+        for i in range(self.dof):
+            current = current @ dh(q[..., i] + self.offset[i], self.d[i], self.a[i], self.alpha[i])
+            frames[..., i + 1, :, :] = current
+        return frames
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """Flange pose(s) in the base frame: (..., n) -> (..., 4, 4), metres."""
+        return self.dh_frames(q)[..., -1, :, :]
+
+    def link_frames(self, q: np.ndarray) -> np.ndarray:
+        """URDF link frames of links 0..n (0 = base) in the base frame: (..., n) -> (..., n + 1, 4, 4).
+
+        Link i's frame is DH frame i-1 turned by q_i + offset_i about its z axis; collision shapes
+        and inertials are expressed in these frames.
+        """
+        q = self._check_q(q)
+        dh = self.dh_frames(q)
+        out = np.empty_like(dh)
+        out[..., 0, :, :] = dh[..., 0, :, :]
+        for i in range(self.dof):
+            out[..., i + 1, :, :] = dh[..., i, :, :] @ rotz(q[..., i] + self.offset[i])
+        return out
+
+    # ------------------------------------------------------------------ named frames
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        """Names ``frames`` knows: every link name (its URDF link frame), ``"tool0"`` (alias
+        ``"flange"``, DH frame n), ``"wrist"`` (DH frame n - 2: for a spherical wrist its origin is the
+        wrist centre, where the last three joint axes meet) and ``"shoulder"`` (link 2's frame: its origin
+        lies on joint 2's axis, the centre of an industrial arm's reach)."""
+        return tuple(link.name for link in self.links) + tuple(_NAMED_FRAMES)
+
+    def frame_index(self, name: str) -> int:
+        """Index of the named frame in the stack ``link_frames`` returns with the flange and wrist
+        appended (links 0..n, then n + 1 = tool0, n + 2 = wrist); ``ValueError`` naming the known
+        names for an unknown one."""
+        for i, link in enumerate(self.links):
+            if link.name == name:
+                return i
+        if name in _NAMED_FRAMES:
+            return _NAMED_FRAMES[name](self.dof)
+        raise ValueError(f"robot {self.name!r} has no frame {name!r}; frames: {', '.join(self.frame_names)}")
+
+    def frames(self, q: np.ndarray, names) -> np.ndarray:
+        """The named frames (see ``frame_names``) in the base frame for configuration(s) ``q`` of shape
+        (..., n): (..., k, 4, 4) for k names, metres."""
+        index = [self.frame_index(name) for name in names]
+        q = self._check_q(q)
+        dh_frames = self.dh_frames(q)
+        n = self.dof
+        out = np.empty(q.shape[:-1] + (len(index), 4, 4))
+        for k, i in enumerate(index):
+            if i == n + 1:
+                out[..., k, :, :] = dh_frames[..., n, :, :]
+            elif i == n + 2:
+                out[..., k, :, :] = dh_frames[..., n - 2, :, :]
+            elif i == 0:
+                out[..., k, :, :] = dh_frames[..., 0, :, :]
+            else:
+                out[..., k, :, :] = dh_frames[..., i - 1, :, :] @ rotz(q[..., i - 1] + self.offset[i - 1])
+        return out
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The geometric Jacobian of the flange (tool0) at one configuration ``q`` ((n,) rad): (6, n),
+        rows 0-2 the flange origin's linear velocity (m/s) and rows 3-5 the angular velocity (rad/s) in
+        the base frame per unit joint speed (rad/s)."""
+        q = self._check_q(q)
+        if q.ndim != 1:
+            raise ValueError(f"jacobian takes one configuration of {self.dof} values, got shape {q.shape}")
+        frames = self.dh_frames(q)
+        axes = frames[:-1, :3, 2]  # joint i turns about the z axis of DH frame i - 1
+        origins = frames[:-1, :3, 3]
+        out = np.empty((6, self.dof))
+        out[:3] = np.cross(axes, frames[-1, :3, 3] - origins).T
+        out[3:] = axes.T
+        return out
+
+    def keep_out_boxes(self, margin: float = 0.05) -> tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...]:
+        """Axis-aligned boxes (lower, upper) in metres, one per link with collision shapes: the exact
+        bounding box of the link's shapes with the robot at home (q = 0), grown by ``margin`` (m) on
+        every side. ``scenes.random_scene(..., keep_out=robot.keep_out_boxes())`` keeps randomised
+        objects away from the arm's base and home pose."""
+        if not (isinstance(margin, (int, float)) and math.isfinite(margin) and margin >= 0):
+            raise ValueError(f"keep-out margin must be a non-negative number of metres, got {margin!r}")
+        frames = self.link_frames(self.home)
+        boxes = []
+        for frame, link in zip(frames, self.links):
+            if not link.shapes:
+                continue
+            lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+            for shape in link.shapes:
+                centre, half = _shape_half_extents(frame @ shape.pose, shape)
+                lo, hi = np.minimum(lo, centre - half), np.maximum(hi, centre + half)
+            boxes.append((tuple(float(v) for v in lo - margin), tuple(float(v) for v in hi + margin)))
+        return tuple(boxes)
+
+    def within_limits(self, q: np.ndarray) -> np.ndarray:
+        """Whether each configuration of (..., n) lies inside the joint limits (inclusive)."""
+        q = self._check_q(q)
+        return np.all((q >= self.lower) & (q <= self.upper), axis=-1)
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        arr = np.asarray(q)
+        if arr.dtype.kind not in "fiu":
+            raise ValueError(f"joint vector must be numeric, got dtype {arr.dtype}")
+        arr = arr.astype(float)
+        if arr.ndim == 0 or arr.shape[-1] != self.dof:
+            raise ValueError(f"joint vector must have {self.dof} values (last axis), got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"joint vector contains NaN or infinity: {arr}")
+        return arr
+
+    def with_payload(self, mass: float, offset: tuple[float, float, float] = (0.0, 0.0, 0.10)) -> "Robot":
+        """A copy of this robot carrying a point mass ``mass`` (kg) at ``offset`` (m) in the flange
+        frame (default 0.10 m out along the tool axis), merged into the last link's inertial with the
+        parallel-axis theorem. ``mass = 0`` returns the robot unchanged."""
+        if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass >= 0):
+            raise ValueError(f"payload mass must be a non-negative number of kg, got {mass!r}")
+        if mass == 0:
+            return self
+        last = self.dof - 1
+        flange_in_link = dh(0.0, self.d[last], self.a[last], self.alpha[last])
+        point = (flange_in_link @ np.array([*offset, 1.0]))[:3]
+        link = self.links[-1]
+        total = link.mass + mass
+        com = (link.mass * link.com + mass * point) / total
+
+        def shifted(inertia: np.ndarray, m: float, r: np.ndarray) -> np.ndarray:
+            return inertia + m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
+
+        inertia = shifted(link.inertia, link.mass, link.com - com) + shifted(np.zeros((3, 3)), mass, point - com)
+        links = self.links[:-1] + (Link(link.name, total, com, inertia, link.shapes),)
+        return Robot(
+            name=f"{self.name}+{mass:g}kg", description=f"{self.description} Carrying {mass:g} kg.",
+            source=self.source, joint_names=self.joint_names, d=self.d, a=self.a, alpha=self.alpha,
+            offset=self.offset, lower=self.lower, upper=self.upper, max_velocity=self.max_velocity,
+            max_acceleration=self.max_acceleration, max_torque=self.max_torque, links=links,
+            allowed_collisions=self.allowed_collisions, payload=self.payload,
+        )
+
+    # ------------------------------------------------------------------ dynamics
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torques (N m) for (N, n) or (n,) positions (rad), velocities (rad/s), accelerations
+        (rad/s^2), gravity 9.81 m/s^2 along -z: compiled recursive Newton-Euler on this file's DH table
+        and inertials, payload included (see ``envs/robot/dynamics.py``); no PyBullet."""
+        from envs.robot import dynamics
+
+        params = self._dynamics_cache.get("params") or self._dynamics_cache.setdefault("params", dynamics.parameters(self))
+        return dynamics.inverse_dynamics(params, q, qd, qdd)
+
+    # ------------------------------------------------------------------ URDF
+    def urdf(self) -> str:
+        """A URDF of this robot (links with inertials and collision/visual primitives, revolute joints
+        with the file's limits, a fixed ``tool0`` flange link)."""
+        from envs.robot.urdf import urdf_text
+
+        return urdf_text(self)
+
+    def urdf_path(self) -> str:
+        """Path of a URDF file of this robot, written once per process into cellplan's temporary folder
+        (removed when the process exits)."""
+        from envs.robot.urdf import urdf_file
+
+        path = self._urdf_cache.get("path")
+        if path is None or not os.path.exists(path):
+            path = urdf_file(self)
+            self._urdf_cache["path"] = path
+        return path
+
+
+def _shape_half_extents(pose: np.ndarray, shape: CollisionShape) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (3,) and half extents (3,) of the exact axis-aligned bounding box of ``shape`` placed at
+    ``pose`` (4x4, base frame), metres."""
+    rot, centre = pose[:3, :3], pose[:3, 3]
+    if shape.kind == "box":
+        return centre, np.abs(rot) @ (np.asarray(shape.dims, dtype=float) / 2.0)
+    if shape.kind == "sphere":
+        return centre, np.full(3, float(shape.dims[0]))
+    radius, length = float(shape.dims[0]), float(shape.dims[1])
+    axis = rot[:, 2]
+    if shape.kind == "capsule":
+        return centre, np.abs(axis) * length / 2.0 + radius
+    # A cylinder: its end discs reach radius * sqrt(1 - a_k^2) out along each coordinate axis k.
+    return centre, np.abs(axis) * length / 2.0 + radius * np.sqrt(np.maximum(0.0, 1.0 - axis * axis))
