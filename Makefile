@@ -22,13 +22,13 @@ test-fast: $(STAMP)
 	$(PY) -m pytest -m "not slow"
 
 demo: $(STAMP)
-	$(PY) scripts/demo.py --out $(OUT)
+	$(VENV)/bin/cellplan demo --out $(OUT)
 
 thesis: $(STAMP)
-	$(PY) scripts/demo.py --thesis --out $(OUT)
+	$(VENV)/bin/cellplan demo --thesis --out $(OUT)
 
 bench: $(STAMP)
-	$(PY) scripts/bench_world.py --out $(OUT)/bench_world.json
+	$(VENV)/bin/cellplan bench-world --out $(OUT)/bench_world.json
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

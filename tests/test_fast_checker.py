@@ -340,7 +340,7 @@ def test_the_edge_validator_checks_ompls_own_states_with_any_checker(robot, rng)
 
 
 def test_plan_script_plans_with_either_checker_to_the_same_path(tmp_path, capsys):
-    from planners.cli import plan_main
+    from cellplan.commands.plan import main as plan_main
 
     (tmp_path / "start").write_text(" ".join(repr(float(v)) for v in START))
     (tmp_path / "goal").write_text(" ".join(repr(float(v)) for v in GOAL))

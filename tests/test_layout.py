@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("cellio", "scenes", "envs", "planners", "learning", "trajopt")
+PACKAGES = ("cellio", "scenes", "envs", "planners", "learning", "trajopt", "cellplan")
 
 
 def _module_name(path: Path) -> str:
@@ -122,6 +122,9 @@ ALLOWED = {
     "planners": {"envs", "envs.robot", "envs.collision", "envs.show", "trajopt", "scenes", "cellio"},
     "learning": {"planners", "envs", "envs.robot", "envs.collision", "envs.gym", "envs.show", "trajopt", "scenes",
                  "cellio"},
+    # the command line (the scripts' layer) is the top: it may import every layer, and nothing imports it
+    "cellplan": {"learning", "planners", "envs", "envs.robot", "envs.collision", "envs.gym", "envs.show", "trajopt",
+                 "scenes", "cellio"},
 }
 
 
@@ -133,6 +136,12 @@ def test_imports_run_one_way_between_layers_and_rooms():
         if _room(target) != _room(module) and _room(target) not in ALLOWED[_room(module)]
     )
     assert wrong == []
+
+
+def test_no_script_edits_sys_path():
+    """The scripts are thin wrappers of the installed ``cellplan`` package (issue 19)."""
+    edits = sorted(p.name for p in (ROOT / "scripts").glob("*.py") if "sys.path" in p.read_text())
+    assert edits == []
 
 
 def _loaded(statement: str) -> list[str]:

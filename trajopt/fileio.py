@@ -1,4 +1,4 @@
-"""The trajectory CSV format (on the neutral ``cellio`` reader and writer).
+"""The trajectory CSV format: ``cellio``'s one reader and writer of it, under trajopt's names.
 
 CSV: one header line ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun]`` then one row per sample:
 time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques (N m, optional).
@@ -6,68 +6,22 @@ time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques 
 
 from __future__ import annotations
 
-import os
-from typing import TYPE_CHECKING, Union
-
-import numpy as np
-
-from cellio import CsvFileError, joint_header, read_csv, write_csv
-
-if TYPE_CHECKING:
-    from .trajectory import Samples
+from cellio import Motion, read_trajectory, write_trajectory
+from cellio.atomic import PathLike
 
 __all__ = ["save_csv", "load_csv"]
 
-PathLike = Union[str, os.PathLike]
+
+def save_csv(samples: Motion, path: PathLike) -> str:
+    """Write `samples` as CSV (atomically); returns the path written (``cellio.write_trajectory``)."""
+    return write_trajectory(samples, path)
 
 
-def _header(n: int, with_tau: bool) -> list[str]:
-    cols = ["t"] + joint_header("q", n) + joint_header("qd", n) + joint_header("qdd", n)
-    return cols + (joint_header("tau", n) if with_tau else [])
-
-
-def save_csv(samples: "Samples", path: PathLike) -> str:
-    """Write `samples` as CSV (atomically); returns the path written."""
-    n = samples.q.shape[1]
-    cols = [samples.t[:, None], samples.q, samples.qd, samples.qdd]
-    if samples.tau is not None:
-        cols.append(samples.tau)
-    return write_csv(path, _header(n, samples.tau is not None), np.hstack(cols))
-
-
-def load_csv(path: PathLike) -> "Samples":
-    """Read a CSV written by :func:`save_csv`.
+def load_csv(path: PathLike) -> Motion:
+    """Read a CSV written by :func:`save_csv` (``cellio.read_trajectory``).
 
     Raises ``cellio.CsvFileError`` (a ValueError) naming the file and the (1-based) line for a bad
     header, a row with the wrong number of fields, a non-numeric or non-finite value, or times that
     decrease.
     """
-    from .trajectory import Samples
-
-    table = read_csv(path, expected="t,q1,...,qd1,...,qdd1,...")
-    ncol = len(table.header)
-    n = None
-    for cand, with_tau in (((ncol - 1) // 4, True), ((ncol - 1) // 3, False)):
-        if cand >= 1 and list(table.header) == _header(cand, with_tau):
-            n, has_tau = cand, with_tau
-            break
-    if n is None:
-        raise CsvFileError(
-            f"{table.source}, line 1: header must be t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun], "
-            f"got {','.join(table.header)!r}"
-        )
-    data = table.data
-    back = np.nonzero(np.diff(data[:, 0]) < 0)[0]
-    if back.size:
-        k = int(back[0]) + 1
-        raise CsvFileError(
-            f"{table.source}, line {table.lines[k]}: time {data[k, 0]:g} s is before the previous row's "
-            f"{data[k - 1, 0]:g} s"
-        )
-    return Samples(
-        t=data[:, 0],
-        q=data[:, 1 : 1 + n],
-        qd=data[:, 1 + n : 1 + 2 * n],
-        qdd=data[:, 1 + 2 * n : 1 + 3 * n],
-        tau=data[:, 1 + 3 * n : 1 + 4 * n] if has_tau else None,
-    )
+    return read_trajectory(path)

@@ -9,6 +9,8 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
+from cellio import Motion
+
 from .dynamics import InverseDynamics, batch_inverse_dynamics
 from .limits import Limits
 from .path import Path
@@ -16,25 +18,10 @@ from .path import Path
 __all__ = ["Samples", "Trajectory"]
 
 
-@dataclass
-class Samples:
-    """A sampled trajectory: t (M,) s; q (M, n) rad; qd (M, n) rad/s; qdd (M, n) rad/s^2;
-    tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its time derivatives (or None)."""
-
-    t: NDArray[np.float64]
-    q: NDArray[np.float64]
-    qd: NDArray[np.float64]
-    qdd: NDArray[np.float64]
-    tau: Optional[NDArray[np.float64]] = None
-    s: Optional[NDArray[np.float64]] = None
-    sd: Optional[NDArray[np.float64]] = None
-    sdd: Optional[NDArray[np.float64]] = None
-
-    def save_csv(self, path: "str | os.PathLike") -> str:
-        """Write t,q..,qd..,qdd..[,tau..] to `path` atomically (see :mod:`trajopt.fileio`)."""
-        from .fileio import save_csv
-
-        return save_csv(self, path)
+#: A sampled trajectory is cellplan's one timed-motion type (``cellio.Motion``): t (M,) s; q (M, n) rad;
+#: qd (M, n) rad/s; qdd (M, n) rad/s^2; tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its
+#: time derivatives; ``save_csv`` writes the trajectory CSV.
+Samples = Motion
 
 
 @dataclass

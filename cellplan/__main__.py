@@ -1,0 +1,5 @@
+"""``python -m cellplan ...`` is ``cellplan ...``."""
+
+from cellplan.cli import main
+
+raise SystemExit(main())

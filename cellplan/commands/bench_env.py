@@ -1,0 +1,187 @@
+"""Speed and memory of the Gymnasium reach env: kinematic steps per second, reset time with a new
+random scene, memory growth over many random-scene resets and over many new random worlds. Prints a
+table and writes JSON.
+
+    python scripts/bench_env.py [--steps 20000] [--resets 10000] [--worlds 1000] [--out out/bench_env.json]
+
+Targets: >= 5,000 kinematic steps/s on one core; reset with a new random scene < 10 ms; < 20 MB memory
+growth over 10,000 random-scene resets and over 1,000 new random worlds. Wall-clock numbers on a
+shared machine are noisy: CPU time (process_time) is given beside them.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from cellplan.common import Parser, fail, write_json
+
+import gymnasium as gym
+
+import envs  # registers the ids
+import scenes
+from envs.collision.benchmarks import bench_world_memory, machine_info, rss_mb
+
+TARGET_STEPS_PER_S = 5000
+TARGET_RESET_MS = 10.0
+TARGET_GROWTH_MB = 20.0
+
+
+def bench_steps(steps: int, seed: int, **kw) -> dict:
+    """Random actions in the unwrapped env and in the one ``gym.make`` gives (checker, order, TimeLimit)."""
+    actions = np.random.default_rng(seed).uniform(-1, 1, (steps, 6)).astype(np.float32)
+    out = {"steps": steps, "options": kw}
+    for label, env in (("unwrapped", envs.ArmReachEnv(**kw)), ("gym_make", gym.make("cellplan/IRB140Reach-v0", **kw))):
+        env.reset(seed=seed)
+        refused = 0
+        wall, cpu = time.perf_counter(), time.process_time()
+        for a in actions:
+            _, _, terminated, truncated, info = env.step(a)
+            refused += info["refused"]
+            if terminated or truncated:
+                env.reset()
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        out[label] = {"steps_per_s": steps / wall, "steps_per_cpu_s": steps / cpu, "refused_fraction": refused / steps}
+        env.close()
+    return out
+
+
+def bench_resets(resets: int, seed: int) -> list[dict]:
+    """Resets with a new random scene, per family, split into scene generation, World.set_scene and
+    the rest (drawing start and goal, encoding the scene)."""
+    rows = []
+    for family in scenes.families():
+        env = envs.ArmReachEnv(scene="random", family=family)
+        gen, swap = [], []
+        real_generate, real_set = scenes.random_scene, env.world.set_scene
+
+        def generate(*a, **k):
+            t = time.perf_counter()
+            scene = real_generate(*a, **k)
+            gen.append(time.perf_counter() - t)
+            return scene
+
+        def set_scene(scene):
+            t = time.perf_counter()
+            real_set(scene)
+            swap.append(time.perf_counter() - t)
+
+        scenes.random_scene, env.world.set_scene = generate, set_scene
+        try:
+            env.reset(seed=seed)
+            gen.clear(), swap.clear()
+            wall, fallbacks = [], 0
+            cpu = time.process_time()
+            for i in range(resets):
+                t = time.perf_counter()
+                _, info = env.reset(seed=seed + 1 + i)
+                wall.append(time.perf_counter() - t)
+                fallbacks += bool(info["fallback"])
+            cpu = time.process_time() - cpu
+        finally:
+            scenes.random_scene = real_generate
+            env.close()
+        wall_ms = 1e3 * np.array(wall)
+        rows.append({
+            "family": family,
+            "resets": resets,
+            "mean_ms": float(wall_ms.mean()),
+            "median_ms": float(np.median(wall_ms)),
+            "p95_ms": float(np.percentile(wall_ms, 95)),
+            "cpu_mean_ms": 1e3 * cpu / resets,
+            "scene_generation_ms": 1e3 * float(np.mean(gen)),
+            "set_scene_ms": 1e3 * float(np.mean(swap)),
+            "problem_ms": float(wall_ms.mean()) - 1e3 * float(np.mean(gen)) - 1e3 * float(np.mean(swap)),
+            "fallback_fraction": fallbacks / resets,
+        })
+    return rows
+
+
+def bench_reset_memory(resets: int, warmup: int = 200) -> dict:
+    """Memory growth over ``resets`` resets of one env with a new random scene each (families in turn)."""
+    families = scenes.families()
+    env = envs.ArmReachEnv(scene="random", family=families[0])
+    for i in range(warmup):
+        env.family = families[i % len(families)]
+        env.reset(seed=i)
+    base = rss_mb()
+    start = time.perf_counter()
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a fallback warning is not what is measured here
+        for i in range(resets):
+            env.family = families[i % len(families)]
+            env.reset(seed=warmup + i)
+    elapsed = time.perf_counter() - start
+    growth = rss_mb() - base
+    rebuilds = env.world.rebuilds
+    env.close()
+    return {"resets": resets, "warmup": warmup, "ms_per_reset": 1e3 * elapsed / resets, "growth_mb": growth,
+            "world_rebuilds": rebuilds}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=20000, help="kinematic steps to time")
+    parser.add_argument("--timing-resets", type=int, default=300, help="timed resets per scene family")
+    parser.add_argument("--resets", type=int, default=10000, help="random-scene resets for the memory check")
+    parser.add_argument("--worlds", type=int, default=1000, help="new random worlds for the memory check")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="out/bench_env.json", help="JSON file to write")
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.timing_resets < 1 or args.resets < 1 or args.worlds < 2:
+        fail("--steps, --timing-resets and --resets must be at least 1, and --worlds at least 2")
+
+    import warnings
+
+    warnings.filterwarnings("ignore", message=".*no start-goal pair.*")  # counted as fallback_fraction
+
+    kin = bench_steps(args.steps, args.seed)
+    dyn = bench_steps(max(1, args.steps // 20), args.seed, dynamic=True)
+    print(f"{'env.step':<34}{'steps/s':>10}{'per CPU s':>11}{'refused':>9}")
+    for label, res in (("kinematic, unwrapped", kin["unwrapped"]), ("kinematic, gym.make wrappers", kin["gym_make"]),
+                       ("dynamic, unwrapped", dyn["unwrapped"])):
+        print(f"{label:<34}{res['steps_per_s']:>10,.0f}{res['steps_per_cpu_s']:>11,.0f}{res['refused_fraction']:>9.2f}")
+    print(f"target: >= {TARGET_STEPS_PER_S:,} kinematic steps/s\n")
+
+    resets = bench_resets(args.timing_resets, args.seed)
+    print(f"{'reset, new random scene':<24}{'mean ms':>9}{'median':>8}{'p95':>8}{'CPU ms':>8}"
+          f"{'scene':>7}{'world':>7}{'s+g':>7}{'fallback':>9}")
+    for row in resets:
+        print(f"{row['family']:<24}{row['mean_ms']:>9.2f}{row['median_ms']:>8.2f}{row['p95_ms']:>8.2f}"
+              f"{row['cpu_mean_ms']:>8.2f}{row['scene_generation_ms']:>7.2f}{row['set_scene_ms']:>7.2f}"
+              f"{row['problem_ms']:>7.2f}{row['fallback_fraction']:>9.3f}")
+    print("(scene: scenes.random_scene; world: World.set_scene; s+g: drawing start and goal, encoding)")
+    print(f"target: < {TARGET_RESET_MS:g} ms\n")
+
+    memory = bench_reset_memory(args.resets)
+    print(f"{memory['resets']} random-scene resets: {memory['ms_per_reset']:.1f} ms each, memory growth "
+          f"{memory['growth_mb']:+.1f} MB after {memory['warmup']} warm-up resets ({memory['world_rebuilds']} "
+          f"simulation rebuilds; target: under {TARGET_GROWTH_MB:g} MB)")
+    worlds = bench_world_memory(args.worlds)
+    print(f"{worlds['worlds']} new random worlds: {worlds['ms_per_world']:.1f} ms each, memory growth "
+          f"{worlds['growth_mb']:+.1f} MB after the first {worlds['warmup']} (target: under {TARGET_GROWTH_MB:g} MB)")
+
+    mean_reset = float(np.mean([r["mean_ms"] for r in resets]))
+    verdict = {
+        "steps_per_s": kin["unwrapped"]["steps_per_s"] >= TARGET_STEPS_PER_S,
+        "reset_ms": mean_reset < TARGET_RESET_MS,
+        "reset_memory": memory["growth_mb"] < TARGET_GROWTH_MB,
+        "world_memory": worlds["growth_mb"] < TARGET_GROWTH_MB,
+    }
+    print("\n" + ", ".join(f"{k}: {'met' if v else 'MISSED'}" for k, v in verdict.items()))
+    write_json(args.out, {
+        "machine": machine_info(),
+        "targets": {"steps_per_s": TARGET_STEPS_PER_S, "reset_ms": TARGET_RESET_MS, "growth_mb": TARGET_GROWTH_MB},
+        "steps": {"kinematic": kin, "dynamic": dyn},
+        "resets": resets,
+        "mean_reset_ms": mean_reset,
+        "reset_memory": memory,
+        "world_memory": worlds,
+        "met": verdict,
+    })
+    print(f"wrote {args.out}")
+    return 0
+

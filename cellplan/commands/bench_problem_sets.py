@@ -1,0 +1,86 @@
+"""Every MotionBenchMaker family for the IRB140 in one run: generate a training set (seed 0) and a
+held-out test set (seed 1), train a CVAE sampler on the training set, compare every method on the test
+set. Prints a table per family and writes OUT/summary.json (and each step's files under OUT/FAMILY).
+
+    python scripts/bench_problem_sets.py --train 100 --test 30 --time 5 --out out/mbm
+
+The same as running make_problems.py, train_sampler.py --problem-set and compare.py --problem-set per
+family (the README's commands), with the IK success rate of each set beside the table.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cellplan.common import Parser, fail, write_json
+
+from envs import BACKENDS, Robot, make_checker
+from envs.collision.benchmarks import machine_info
+from learning.compare import table
+from learning.cvae import train
+from learning.dataset import load_dataset
+from learning.problem_set_learning import compare_set, make_set_dataset, set_json
+from planners.problem_files import load_problem_set, write_problem_set
+from planners.problem_sets import START_MODES, ProblemSpec, generate
+from scenes import mbm
+
+
+def run_family(family: str, args, robot, checker) -> dict:
+    spec = ProblemSpec.for_family(family, start=args.start)
+    folder = Path(args.out) / family
+    sets = {}
+    for name, seed, count in (("train", 0, args.train), ("test", 1, args.test)):
+        problems, skipped = generate(spec, robot, checker, count, seed, progress=True)
+        write_problem_set(folder / name, problems, skipped, spec, seed, count, robot.name)
+        sets[name] = load_problem_set(folder / name)
+    make_set_dataset(sets["train"], folder / "model" / "dataset", checker, object_poses=args.object_poses)
+    dataset = load_dataset(folder / "model" / "dataset")
+    learned = train(dataset, robot, epochs=args.epochs, seed=0).sampler
+    learned.save(folder / "model" / "sampler.pt")
+    rows, blocked = compare_set(sets["test"], checker, args.time, learned)
+    print(f"\n{family}: IK-valid start and goal {sets['train'].manifest['valid_fraction']:.0%} (train, "
+          f"{args.train} drawn), {sets['test'].manifest['valid_fraction']:.0%} (test, {args.test} drawn); "
+          f"placement {spec.placement.text()}; trained on {len(dataset.starts)} solved problems")
+    print(table(rows))
+    if blocked:
+        print(f"the {blocked[0].problems} test problems whose straight segment is blocked:")
+        print(table(blocked))
+    result = set_json(rows, blocked, sets["test"], {"time": args.time, "train": args.train, "test": args.test,
+                                            "epochs": args.epochs, "backend": args.backend,
+                                            "object_poses": args.object_poses, "start": args.start})
+    result["train_set"] = {k: sets["train"].manifest[k] for k in ("asked", "written", "skipped", "valid_fraction")}
+    result["test_set"] = {k: sets["test"].manifest[k] for k in ("asked", "written", "skipped", "valid_fraction")}
+    write_json(str(folder / "compare.json"), result)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    torch.set_num_threads(1)  # small batches on a shared machine: one thread is fastest and steadiest
+    parser = Parser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--families", default=",".join(mbm.FAMILIES))
+    parser.add_argument("--train", type=int, default=100, help="training problems drawn per family (seed 0)")
+    parser.add_argument("--test", type=int, default=30, help="test problems drawn per family (seed 1)")
+    parser.add_argument("--time", type=float, default=5.0, help="time limit per query, s")
+    parser.add_argument("--epochs", type=int, default=30)
+    parser.add_argument("--checker", "--backend", dest="backend", default="fast", choices=BACKENDS)
+    parser.add_argument("--start", default="ready", choices=START_MODES,
+                        help="goal-only query files: start at the ready pose or at another goal query")
+    parser.add_argument("--object-poses", action="store_true",
+                        help="the sampler also reads the family's object poses (the ablation; same problem sets)")
+    parser.add_argument("--out", default="out/mbm")
+    args = parser.parse_args(argv)
+    families = [f for f in args.families.split(",") if f]
+    unknown = [f for f in families if f not in mbm.FAMILIES]
+    if unknown or args.train < 1 or args.test < 1 or not args.time > 0:
+        fail(f"families must be among {', '.join(mbm.FAMILIES)} and --train, --test, --time positive")
+    robot = Robot.load()
+    summary = {"machine": machine_info(), "families": {}}
+    with make_checker(robot, backend=args.backend) as checker:
+        for family in families:
+            summary["families"][family] = run_family(family, args, robot, checker)
+            write_json(str(Path(args.out) / "summary.json"), summary)
+    print(f"wrote {Path(args.out) / 'summary.json'}")
+    return 0
+

@@ -1,0 +1,71 @@
+"""Generate MotionBenchMaker-style problems for a cellplan robot (default the IRB140).
+
+    python scripts/make_problems.py --family bookshelf_small --problems 100 --seed 0 --out problems/bookshelf_small
+    python scripts/make_problems.py --scene box/scene_box.yaml --variation box/variation_box.yaml \\
+        --queries box/easy_queries_box.yaml --placement "-0.1 0 -0.8 0" --problems 50 --seed 1 --out problems/box_easy
+
+--family picks a shipped family's scene, variation and queries files (bookshelf_small, bookshelf_tall,
+bookshelf_thin, box, table_pick, table_under_pick) and its documented IRB140 placement; --scene,
+--variation, --queries (paths, or relative to the shipped scenes/data/motionbenchmaker) override them.
+--placement is "x y z yaw_deg" of the scene frame in the robot base frame, or a family name whose
+placement to reuse. --start queries (goal-only query files) starts at another goal query instead of
+the ready pose: from in front of one can to in front of another. Writes one YAML file per problem and manifest.json (seed, files' hashes, skipped
+problems by reason, content hash) into --out.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from cellplan.common import Parser, fail, out_dir_or_fail, prog
+
+from envs import BACKENDS, Robot, make_checker
+from planners.problem_files import write_problem_set
+from planners.problem_sets import START_MODES, ProblemSpec, generate, parse_placement
+from scenes import SceneFileError, mbm
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--family", default=None, help=f"shipped family: {', '.join(mbm.FAMILIES)}")
+    parser.add_argument("--scene", default=None, help="MoveIt PlanningScene YAML of the scene")
+    parser.add_argument("--variation", default=None, help="MotionBenchMaker variation YAML")
+    parser.add_argument("--queries", default=None, help="MotionBenchMaker queries YAML")
+    parser.add_argument("--placement", default=None, help="'x y z yaw_deg' (m, degrees) or a family name")
+    parser.add_argument("--start", default="ready", choices=START_MODES,
+                        help="goal-only query files: start at the robot's ready pose, or at another goal query")
+    parser.add_argument("--problems", type=int, required=True, help="problems to draw (skipped ones are counted)")
+    parser.add_argument("--seed", type=int, required=True)
+    parser.add_argument("--robot", default="irb140")
+    parser.add_argument("--checker", "--backend", dest="backend", default="fast", choices=BACKENDS, help="collision checker")
+    parser.add_argument("--out", required=True, help="output folder")
+    args = parser.parse_args(argv)
+    if args.problems < 1 or args.seed < 0:
+        fail("--problems must be at least 1 and --seed non-negative")
+    out_dir_or_fail(args.out, "--out")
+    family = args.family or (Path(args.scene).stem if args.scene else None)
+    if family is None:
+        fail("give --family, or --scene, --variation and --queries")
+    try:
+        placement = parse_placement(args.placement) if args.placement else None
+        spec = ProblemSpec.for_family(family, placement, args.scene, args.variation, args.queries, args.start)
+        robot = Robot.load(args.robot)
+        with make_checker(robot, backend=args.backend) as world:
+            problems, skipped = generate(spec, robot, world, args.problems, args.seed, progress=True)
+        if not problems:
+            why = "; ".join(f"{n} {reason}" for reason, n in sorted(skipped.items())) or "no reason recorded"
+            fail(f"none of the {args.problems} {family} problems has a valid IK start and goal at placement "
+                 f"{spec.placement.text()} (skipped: {why}); nothing written to {args.out}")
+        manifest = write_problem_set(args.out, problems, skipped, spec, args.seed, args.problems, robot.name)
+    except (ValueError, SceneFileError, OSError) as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"\n{prog()}: interrupted; no manifest was written for this run", file=sys.stderr)
+        return 130
+    reasons = "; ".join(f"{n} {why}" for why, n in manifest["skipped"].items()) or "none"
+    print(f"{args.out}: {manifest['written']} of {args.problems} {family} problems with a valid IK start and goal "
+          f"({manifest['valid_fraction']:.0%}), placement {spec.placement.text()}; skipped: {reasons}; "
+          f"hash {manifest['hash'][:12]}")
+    return 0
+
