@@ -26,3 +26,11 @@ def temp_folder() -> str:
 def _remove(pid: int, folder: str) -> None:
     if os.getpid() == pid:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def remove_temp_folder() -> None:
+    """Remove this process's temporary folder now (for a process that ends without running ``atexit``,
+    such as a pool worker stopped by SIGTERM)."""
+    folder = _FOLDER.pop(os.getpid(), None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)

@@ -5,7 +5,7 @@ Every command ends the same way, however it is started (``cellplan plan ...``, `
 plan ...`` or ``python scripts/plan.py ...``):
 
 * 0 done; 1 a user mistake: one sentence on stderr, no traceback, nothing written (``UserError``
-  raised anywhere in a command is printed that way too);
+  raised anywhere in a command is printed that way too, and so is an ``OSError`` such as a full disk);
 * 130 Ctrl-C and 143 SIGTERM: one line on stderr. SIGTERM is turned into the same exception as Ctrl-C
   (``Terminated``, a ``KeyboardInterrupt``), so every command's clean-up runs for both: temporary
   files and folders are removed, pool workers are stopped, and no partial output is left.
@@ -16,6 +16,7 @@ from __future__ import annotations
 import importlib
 import signal
 import sys
+import threading
 from typing import Sequence
 
 from cellplan.common import UserError, one_line
@@ -79,9 +80,12 @@ def run(name: str, argv: Sequence[str] | None = None, program: str | None = None
         print(f"cellplan: error: no command {name!r}; the commands are: {', '.join(_MODULES)}", file=sys.stderr)
         return 1
     argv = list(sys.argv[1:] if argv is None else argv)
-    sys.argv[0] = program or f"cellplan {key}"
-    label = sys.argv[0]
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    label, program_was = program or f"cellplan {key}", sys.argv[0]
+    sys.argv[0] = label  # argparse's prog and common.prog() name the command by it
+    global _terminated
+    _terminated = False
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
     try:
         module = importlib.import_module(f"cellplan.commands.{_MODULES[key]}")
         status = module.main(argv)
@@ -100,8 +104,14 @@ def run(name: str, argv: Sequence[str] | None = None, program: str | None = None
         return 130
     except BrokenPipeError:  # e.g. `cellplan ... | head`: the reader went away
         return 1
+    except OSError as exc:  # a file the system refused (disk full, permissions): one sentence, not a traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"{label}: error: {where}{exc.strerror or one_line(exc)}", file=sys.stderr)
+        status = 1
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+        sys.argv[0] = program_was
     if status == 130 and _terminated:  # the command caught the interrupt itself (its own one line)
         return 143
     return int(status or 0)

@@ -21,6 +21,7 @@ import contextlib
 import hashlib
 import json
 import os
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -34,6 +35,7 @@ import scenes
 from envs import BACKENDS, CollisionChecker, Robot, make_checker
 from learning.encoding import DEFAULT_GRID, GridSpec, occupancy
 from cellio import atomic_path, read_manifest
+from cellio.tempfiles import remove_temp_folder
 from learning.problems import LABEL_PLANNER, LABEL_TIME, QUERY_KINDS, make_problem, scene_seed
 
 FORMAT = "cellplan-dataset/1"
@@ -237,8 +239,30 @@ def _run(config: dict, chunks: list[list[int]], workers: int | None, ray) -> Ite
         for indices in chunks:
             yield label(config, indices)
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start)
+    try:
         yield from pool.map(_label_in_process, [(config, c) for c in chunks])
+    except BaseException:
+        # Ctrl-C, SIGTERM (turned into an interrupt by the command) or an error: stop the workers now
+        # rather than wait for every queued chunk, and leave none behind (Python 3.11's pool has no
+        # public call that ends its processes).
+        for process in list((pool._processes or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _worker_start() -> None:
+    """In each pool worker: SIGTERM (sent by ``_run`` to stop the pool) ends the worker at once, with its
+    temporary folder removed (a worker inherits the command's SIGTERM handler, which would only
+    interrupt the current chunk and let it take the next)."""
+    signal.signal(signal.SIGTERM, _worker_stop)
+
+
+def _worker_stop(signum, frame) -> None:  # noqa: ARG001 - signal API
+    remove_temp_folder()
+    os._exit(128 + signum)
 
 
 def _run_ray(ray, config: dict, chunks: list[list[int]]) -> Iterator[list[dict]]:

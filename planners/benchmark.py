@@ -24,7 +24,6 @@ bindings lack (LazyRRT) get a row saying so.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import platform
@@ -34,6 +33,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cellio import write_json
 from planners.io import atomic_path
 from planners.ompl_benchmark import ompl_benchmark, to_database
 from planners.ompl_setup import DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, PLANNERS, check_planner_name
@@ -346,19 +346,9 @@ def _own_runs(checker, start, goal, planner: str, count: int, time_limit: float,
 def _write_outputs(result: BenchmarkResult, out_dir: str, name: str) -> None:
     """``<name>.json`` and ``<name>_times.png`` in ``out_dir``, each written atomically."""
     result.files["json"] = os.path.join(out_dir, f"{name}.json")
-    with atomic_path(result.files["json"]) as tmp, open(tmp, "w") as fh:
-        json.dump(result.to_json(), fh, indent=1, default=_json_default)
+    write_json(result.files["json"], result.to_json(), indent=1)  # strict JSON: NaN as null
     result.files["png"] = _box_plot(result, os.path.join(out_dir, f"{name}_times.png"))
-    with atomic_path(result.files["json"]) as tmp, open(tmp, "w") as fh:  # again, with the PNG's name
-        json.dump(result.to_json(), fh, indent=1, default=_json_default)
-
-
-def _json_default(obj):
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+    write_json(result.files["json"], result.to_json(), indent=1)  # again, with the PNG's name
 
 
 def _box_plot(result: BenchmarkResult, path: str) -> str:

@@ -1,9 +1,9 @@
 """Every code block of README.md runs as written, in order, in one scratch folder (issue 14).
 
 The scratch folder looks like a checkout to the commands: ``scripts``, ``Makefile``, ``pyproject.toml``
-and ``constraints.txt`` link to this repository and ``.venv/bin/python`` runs the interpreter of the
-tests, so ``make demo`` and ``.venv/bin/python scripts/...`` run unchanged while everything they write
-stays in the scratch folder. Python blocks share one namespace (a later block uses what an earlier
+and ``constraints.txt`` link to this repository, ``.venv/bin/python`` runs the interpreter of the
+tests and ``.venv/bin/cellplan`` its ``-m cellplan``, so ``make demo`` and ``.venv/bin/cellplan ...``
+run unchanged while everything they write stays in the scratch folder. Python blocks share one namespace (a later block uses what an earlier
 one defined), bash blocks run line by line (continuations joined) with ``bash -e``, the TOML block is
 loaded as the scene file it describes (with the airbox ``.RAW`` file as its ``environment.raw``).
 Untagged blocks are program output, not code.
@@ -71,6 +71,9 @@ def scratch(tmp_path_factory) -> Path:
     python = venv_bin / "python"
     python.write_text(f'#!/bin/sh\nexec "{sys.executable}" "$@"\n')
     python.chmod(0o755)
+    command = venv_bin / "cellplan"  # the console script, run by the tests' interpreter
+    command.write_text(f'#!/bin/sh\nexec "{sys.executable}" -m cellplan "$@"\n')
+    command.chmod(0o755)
     (folder / ".venv" / ".installed").touch()  # make's stamp: the environment is this one
     return folder
 
@@ -80,7 +83,7 @@ def env() -> dict:
 
 
 def run_command(command: str, cwd: Path) -> None:
-    if "scripts/view.py" in command and "--record" not in command:
+    if ("scripts/view.py" in command or "cellplan view" in command) and "--record" not in command:
         serve_then_stop(command, cwd)
         return
     out = subprocess.run(["bash", "-e", "-c", command], cwd=cwd, env=env(), capture_output=True, text=True,

@@ -108,6 +108,16 @@ def _rapid_name(name: str, what: str) -> str:
     return name
 
 
+def _comment(text: str) -> str:
+    """``text`` as one line of a RAPID comment: printable ASCII only (anything else, newlines included,
+    becomes ``?``), so a file name cannot break the module or add lines to it."""
+    return "".join(c if " " <= c <= "~" else "?" for c in str(text))
+
+
+#: The shortest move a RAPID ``\\T`` can state (it is written with 4 decimals), s.
+MIN_MOVE_TIME = 0.0001
+
+
 def rapid_module(t: NDArray, q: NDArray, *, module: str = "CellplanTrajectory", proc: str = "RunTrajectory",
                  tool: str = "tool0", zone: str = "z1", notes: Sequence[str] = (),
                  lower: Optional[NDArray] = None, upper: Optional[NDArray] = None) -> str:
@@ -127,10 +137,15 @@ def rapid_module(t: NDArray, q: NDArray, *, module: str = "CellplanTrajectory", 
         if np.any(sign * (deg - edge) < -2e-4):
             raise ValueError("a sample is outside the joint range given to rapid_module: check it first")
         deg = np.maximum(deg, edge) if sign > 0 else np.minimum(deg, edge)
+    short = np.flatnonzero(np.diff(t) < MIN_MOVE_TIME - 5e-9)
+    if short.size:
+        k = int(short[0]) + 1
+        raise ValueError(f"move {k} (to target {k + 1}) takes {t[k] - t[k - 1]:.3g} s, shorter than the {MIN_MOVE_TIME} s "
+                         "a RAPID \\T can state: the trajectory is too short or too densely sampled to export")
     width = max(4, len(str(len(t) - 1)))
     names = [f"p{k:0{width}d}" for k in range(len(t))]
     lines = [f"MODULE {module}", "    ! Written by cellplan (scripts/export.py): a time-optimal trajectory as joint moves."]
-    lines += [f"    ! {note}" for note in notes]
+    lines += [f"    ! {_comment(note)}" for note in notes]
     lines += [f"    ! {len(t)} jointtargets, ABB axis angles in degrees; duration {t[-1] - t[0]:.4f} s.",
               f"    ! {proc} moves to the first target at v100 and stops, then reaches each next target in the \\T",
               "    ! time (s) after the previous one, blended in zone " + zone + ", and stops at the last. Run it at 100%",
@@ -161,6 +176,13 @@ def ros_trajectory(t: NDArray, q: NDArray, qd: NDArray, qdd: NDArray, joint_name
             "joint_names": [str(n) for n in joint_names], "points": points}
 
 
+def _yaml_quoted(name: str) -> str:
+    """A YAML single-quoted scalar (``'`` doubled), so that every joint name reads back as that string."""
+    if any(c in str(name) for c in "\n\r"):
+        raise ValueError(f"joint name {name!r} contains a line break")
+    return "'" + str(name).replace("'", "''") + "'"
+
+
 def ros_trajectory_yaml(message: dict) -> str:
     """YAML text of :func:`ros_trajectory`'s message (block style, floats exact to 17 digits), loadable by
     ``yaml.safe_load`` and by ``ros2 topic pub --once /topic trajectory_msgs/msg/JointTrajectory "$(cat f)"``."""
@@ -168,7 +190,7 @@ def ros_trajectory_yaml(message: dict) -> str:
         return "[" + ", ".join(repr(float(x)) for x in xs) + "]"
 
     lines = ["header:", "  stamp: {sec: 0, nanosec: 0}", "  frame_id: ''",
-             "joint_names: [" + ", ".join(message["joint_names"]) + "]", "points:"]
+             "joint_names: [" + ", ".join(_yaml_quoted(n) for n in message["joint_names"]) + "]", "points:"]
     for p in message["points"]:
         ts = p["time_from_start"]
         lines += [f"- positions: {floats(p['positions'])}", f"  velocities: {floats(p['velocities'])}",

@@ -8,6 +8,7 @@ import math
 import sys
 
 from cellplan.commands.plan import add_query_options, load_checker
+from cellplan import common
 from cellplan.common import Parser, UserError, one_line, prog
 
 
@@ -74,6 +75,7 @@ def _benchmark(args) -> int:
         check_out_dir(args.out)
     except ValueError as exc:
         raise UserError(f"--out: {exc}") from None
+    common.check_out_dir(args.out, "--out")  # and that it can be written in
     start = read_joint_file(args.start, degrees=args.degrees)
     goal = read_joint_file(args.goal, degrees=args.degrees)
     world = load_checker(args)
