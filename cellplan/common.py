@@ -90,6 +90,22 @@ def check_out_dir(path: str, option: str) -> None:
     _check_writable(probe, option, path)
 
 
+def check_out_json(path: str, option: str) -> None:
+    """``UserError`` unless ``path`` can become a JSON output: not a folder, in a folder that exists and
+    can be written in, or that can be made (``write_json`` creates it)."""
+    if os.path.isdir(path):
+        raise UserError(f"{option} {path} is a folder; name a file in it, e.g. {os.path.join(path, 'out.json')}")
+    check_out_dir(os.path.dirname(os.path.abspath(path)), option)
+
+
+def out_json_or_fail(path: str, option: str) -> None:
+    """``check_out_json`` for the commands that report with ``fail``."""
+    try:
+        check_out_json(path, option)
+    except UserError as exc:
+        fail(str(exc))
+
+
 def out_file_or_fail(path: str, option: str, example: str) -> None:
     """``check_out_file`` for the commands that report with ``fail``."""
     try:

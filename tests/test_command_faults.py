@@ -345,3 +345,30 @@ def test_ros_joint_names_read_back_as_the_same_strings():
     q = np.zeros((2, 6))
     text = ros_trajectory_yaml(ros_trajectory(np.array([0.0, 1.0]), q, q, q, names))
     assert yaml.safe_load(text)["joint_names"] == names
+
+
+# ---------------------------------------------------------------------- C7, C11, C12, C15, F5, F6
+REFUSED_FIRST = [
+    (["make-problems", "--family", "box", "--problems", "1", "--seed", "0", "--out", "afile"], "is a file"),
+    (["make-problems", "--family", "box", "--problems", "1", "--seed", "0", "--robot", "nosuch", "--out", "p"],
+     "nosuch"),
+    (["demo", "--planner", "Foo", "--out", "d"], "unknown planner 'Foo'"),
+    (["demo", "--time", "0", "--out", "d"], "--time"),
+    (["demo", "--out", "afile"], "is a file"),
+    (["survey-placements", "--family", "box", "--x", "nan", "--json", "s.json"], "--x"),
+    (["render-problem-sets", "--size", "0x0", "--out", "pictures"], "--size"),
+    (["bench-world", "--out", "adir"], "is a folder"),
+    (["evaluate-policy", "--model", "adir", "--episodes", "1", "--seed", "0", "--json", "adir"], "is a folder"),
+    (["benchmark", "--scene", "table", "--start", "afile", "--goal", "afile", "--out", "b", "--name", "../../escaped"],
+     "--name"),
+    (["render", "afile", "--scene", "table", "--out", "nope/a.gif"], "does not exist"),
+    (["view", "--scene", "table", "--record", "nope/x.viser"], "does not exist"),
+]
+
+
+@pytest.mark.parametrize("args,words", REFUSED_FIRST, ids=[" ".join(a[:1] + a[-2:]) for a, _ in REFUSED_FIRST])
+def test_a_bad_argument_is_one_sentence_before_anything_is_written(args, words, tmp_path):
+    (tmp_path / "afile").write_text("not a folder\n")
+    (tmp_path / "adir").mkdir()
+    one_sentence(cellplan(*args, cwd=tmp_path, timeout=120), words)
+    assert sorted(os.listdir(tmp_path)) == ["adir", "afile"] and os.listdir(tmp_path / "adir") == []

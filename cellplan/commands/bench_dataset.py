@@ -9,7 +9,7 @@ from __future__ import annotations
 import tempfile
 import time
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 import numpy as np
 
@@ -23,6 +23,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--queries", default="blocked", choices=("blocked", "reach-in"))
     parser.add_argument("--out", default=None, help="JSON file to write")
     args = parser.parse_args(argv)
+    if args.out:
+        out_json_or_fail(args.out, "--out")
     rows, found = {}, {}
     try:
         for checker in ("bullet", "fast"):

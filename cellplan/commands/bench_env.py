@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 import gymnasium as gym
 
@@ -131,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="out/bench_env.json", help="JSON file to write")
     args = parser.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
     if args.steps < 1 or args.timing_resets < 1 or args.resets < 1 or args.worlds < 2:
         fail("--steps, --timing-resets and --resets must be at least 1, and --worlds at least 2")
 

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 import trajopt
 from envs import Robot
@@ -124,6 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--waypoints", type=int, default=6)
     ap.add_argument("--out", default="out/bench_retime.json")
     args = ap.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
     if args.repeat < 1 or not min(args.torque_scales) > 0 or not (math.isfinite(args.gamma) and args.gamma >= 0):
         fail("--repeat must be >= 1, every --torque-scales value positive and --gamma >= 0")
     import toppra as ta

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import time
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 V1 = "cellplan/IRB140Reach-v1"
 FLAT_V1 = "cellplan/IRB140ReachFlat-v1"
@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warmup", type=int, default=600, help="untimed steps first")
     parser.add_argument("--out", default="out/bench_training.json")
     args = parser.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
     if args.steps < 1 or args.warmup < 2:
         fail("--steps must be at least 1 and --warmup at least 2")
     import envs  # noqa: F401  (registers the ids)

@@ -9,7 +9,7 @@ many random worlds. Prints tables and writes JSON.
 from __future__ import annotations
 
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 from envs.collision.benchmarks import bench_backends, bench_world_memory, machine_info
 
@@ -47,6 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="out/bench_world.json", help="JSON file to write")
     args = parser.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
     if args.checks < 1 or args.batch < 1 or args.motions < 1 or args.worlds < 2:
         fail("--checks, --batch and --motions must be at least 1 and --worlds at least 2")
     rows = bench_backends(args.checks, args.batch, args.motions, seed=args.seed)

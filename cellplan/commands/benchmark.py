@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 
 from cellplan.commands.plan import add_query_options, load_checker
@@ -59,6 +60,9 @@ def _benchmark(args) -> int:
         raise UserError(f"--runs must be at least 1, got {args.runs}")
     if not (math.isfinite(args.time) and args.time > 0):
         raise UserError(f"--time must be a positive number of seconds, got {args.time}")
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}", args.name):
+        raise UserError(f"--name {args.name!r} must be a plain file name: letters, digits, '_', '.', '-', "
+                        "starting with a letter or digit")
     if args.no_ompl and args.no_own:
         raise UserError("--no-ompl and --no-own together leave nothing to run")
     names = [n.strip() for n in args.planners.split(",") if n.strip()]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 from envs.collision.agreement import MISS_DEPTH, run_agreement
 from envs.collision.benchmarks import machine_info
@@ -27,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="out/agreement.json", help="JSON file to write")
     args = parser.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
     if args.configs < 1 or args.random_per_family < 0 or args.boundary < 0:
         fail("--configs must be at least 1, --random-per-family and --boundary at least 0")
     uniform, boundary = run_agreement(args.configs, args.random_per_family, args.seed, args.boundary)

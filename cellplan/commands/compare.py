@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 import sys
 
-from cellplan.common import Parser, fail, out_file_or_fail, prog, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, prog, write_json
 
 from envs import BACKENDS, Robot, make_checker
 from learning.compare import CLASSICAL, compare, plot, table, to_json
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         fail("--problems must be at least 1 and --time positive")
     if (args.family is None) == (args.problem_set is None):
         fail("give one of --family or --problem-set")
-    out_file_or_fail(args.json, "--json", "compare.json")
+    out_json_or_fail(args.json, "--json")
     try:
         return _run(args)
     except KeyboardInterrupt:

@@ -45,7 +45,7 @@ import scenes
 from envs import Robot, World, make_checker
 from envs.show import playback
 from envs.show.render import render
-from planners import plan
+from planners import check_planner_name, plan
 from planners.io import write_path_csv
 from planners.retiming import retime_path
 
@@ -123,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         check_range(args.grid, "--grid", 2, MAX_COUNT, " points")
         check_range(args.samples, "--samples", 1, MAX_COUNT)
         check_range(args.time, "--time", 1e-3, 3600.0, " s")
-    except UserError as exc:
+        check_planner_name(args.planner)
+    except (UserError, ValueError) as exc:
         fail(str(exc))
     if args.thesis:
         return thesis_main(args)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cellplan.common import fail, out_file_or_fail, write_json
+from cellplan.common import fail, out_json_or_fail, write_json
 from cellplan.commands.train_policy import _Parser, _positive_int, env_kw
 
 
@@ -28,7 +28,7 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, required=True, help="episode i is reset with seed + i")
     parser.add_argument("--json", required=True, help="JSON file to write")
     args = parser.parse_args(argv)
-    out_file_or_fail(args.json, "--json", "evaluation.json")
+    out_json_or_fail(args.json, "--json")
     if not Path(args.model).is_dir():
         fail(f"--model {args.model}: no such training folder")
     from learning.training import TrainingError, evaluate_folder

@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cellplan.common import Parser, fail
+from cellplan.common import Parser, UserError, check_out_file, fail
 
 import scenes
 from envs import Robot, World
@@ -48,6 +48,9 @@ def main(argv: list[str] | None = None) -> int:
             playback.require_display()
         size = playback.parse_size(args.size)
         camera = Camera.parse(args.camera) if args.camera else Camera()
+        for option, path, example in (("--out", args.out, "run.mp4"), ("--sheet", args.sheet, "sheet.png")):
+            if path:
+                check_out_file(path, option, example)
         if args.out:
             playback.check_video_path(args.out, size)
         if args.sheet and Path(args.sheet).suffix.lower() != ".png":
@@ -55,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         robot = Robot.load(args.robot)
         scene = scenes.load(args.scene)
         motion = playback.read_motion(args.motion, robot.dof, speed=args.speed, robot_name=robot.name)
-    except (ValueError, OSError, playback.DisplayError) as exc:
+    except (UserError, ValueError, OSError, playback.DisplayError) as exc:
         fail(str(exc))
 
     try:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cellplan.common import Parser, fail
+from cellplan.common import Parser, fail, out_dir_or_fail
 
 import numpy as np
 
@@ -37,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
         width, height = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
         fail(f"--size {args.size!r} must be WIDTHxHEIGHT, e.g. 480x360")
+    if not (16 <= width <= 4096 and 16 <= height <= 4096):
+        fail(f"--size {args.size!r}: width and height must be 16..4096 pixels")
+    out_dir_or_fail(args.out, "--out")
     from PIL import Image
 
     from cellio import atomic_path

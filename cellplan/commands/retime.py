@@ -16,6 +16,7 @@ t, q1..q6, qd1..qd6, qdd1..qdd6, tau1..tau6 (s, rad, rad/s, rad/s^2, N m), sampl
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 
@@ -62,7 +63,8 @@ def _retime(args: argparse.Namespace) -> int:
             check_out_dir(args.plots, "--plots")
         if args.grid is not None:
             check_range(args.grid, "--grid", 2, MAX_COUNT, " points")
-        check_range(args.scale, "--scale", 0.01, 1.0)
+        if not (math.isfinite(args.scale) and args.scale >= 0.01):  # above 1: the library's own sentence
+            raise UserError(f"--scale must be between 0.01 and 1, got {args.scale:g}")
         check_range(args.dt, "--dt", 1e-4, 1.0, " s")
         check_range(args.gamma, "--gamma", 0.0, 1e6)
         robot = Robot.load(args.robot).with_payload(args.payload)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 from envs import Robot, make_checker
 from learning.compare import held_out_problems
@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=1, help="held-out problem seed (the random actions' too)")
     parser.add_argument("--json", required=True, help="JSON file to write")
     args = parser.parse_args(argv)
+    out_json_or_fail(args.json, "--json")
     if args.problems < 1:
         fail("--problems must be at least 1")
     robot = Robot.load()

@@ -8,8 +8,9 @@ placements (planners.problem_sets.PLACEMENTS). Prints a table and writes JSON.
 from __future__ import annotations
 
 import itertools
+import math
 
-from cellplan.common import Parser, fail, write_json
+from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 from envs import BACKENDS, Robot, make_checker
 from planners.problem_sets import PLACEMENTS, Placement, ProblemSpec, generate
@@ -18,9 +19,12 @@ from scenes import mbm
 
 def _floats(text: str, name: str) -> list[float]:
     try:
-        return [float(v) for v in text.split(",") if v]
+        values = [float(v) for v in text.split(",") if v]
     except ValueError:
         fail(f"{name} {text!r} must be comma-separated numbers (m)")
+    if not all(math.isfinite(v) for v in values):
+        fail(f"{name} {text!r} must be finite numbers (m)")
+    return values
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--backend", default="bullet", choices=BACKENDS)
     parser.add_argument("--json", default=None)
     args = parser.parse_args(argv)
+    out_json_or_fail(args.json, "--json")
     xs, zs = _floats(args.x, "--x"), _floats(args.z, "--z")
     if not xs or not zs or args.problems < 1:
         fail("--x and --z need at least one value and --problems must be positive")

@@ -21,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from cellplan.common import Parser, fail
+from cellplan.common import Parser, fail, out_file_or_fail
 
 import scenes
 from envs import Robot
@@ -63,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     check_listen_address(args.host)
     if args.record and not args.record.endswith(".viser"):
         fail(f"--record {args.record!r}: must end in .viser")
+    if args.record:
+        out_file_or_fail(args.record, "--record", "run.viser")
     if not (0 < args.fps <= 240):
         fail(f"--fps must be between 0 and 240, got {args.fps:g}")
     try:
