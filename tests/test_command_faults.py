@@ -141,7 +141,7 @@ def test_sigterm_while_rendering_leaves_no_temporary_folder_and_no_partial_video
                  cwd=tmp_path, TMPDIR=str(tmp))
     status, err = signal_when(proc, "rendering", signal.SIGTERM)
     assert status == 143, err[-2000:]
-    assert "Traceback" not in err and "SIGTERM" in last_lines(err)[-1] or "interrupted" in last_lines(err)[-1]
+    assert "Traceback" not in err and last_lines(err)[-1] == "cellplan render: interrupted; no partial file was left"
     assert os.listdir(out) == [] and os.listdir(tmp) == []
 
 

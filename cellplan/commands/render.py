@@ -14,7 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from cellplan.common import Parser, UserError, check_out_file, fail
+from cellplan.common import Parser, UserError, check_out_file, fail, prog
 
 import scenes
 from envs import Robot, World
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.gui:
             playback.play_gui(robot, scene, motion, loop=args.loop, camera=camera)
     except KeyboardInterrupt:
-        print("interrupted; no partial file was left", file=sys.stderr)
+        print(f"\n{prog()}: interrupted; no partial file was left", file=sys.stderr)
         return 130
     except (ValueError, OSError, playback.DisplayError) as exc:
         fail(str(exc))
