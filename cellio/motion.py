@@ -28,16 +28,17 @@ from cellio.csvfile import CsvFileError, joint_header, read_csv, write_csv
 __all__ = ["Motion", "read_motion", "read_trajectory", "trajectory_header", "write_trajectory"]
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False)
 class Motion:
     """Joint positions over time, with their derivatives where known.
 
     ``t`` (M,) s from 0, non-decreasing; ``q`` (M, n) rad; ``qd`` (M, n) rad/s, ``qdd`` (M, n) rad/s^2
     and ``tau`` (M, n) N m, or None where not known (a path played for a show has only ``q``);
     ``s``, ``sd``, ``sdd`` (M,) the path coordinate and its time derivatives when the motion came from
-    the retimer (else None). ``source`` names where it came from (a file, or empty); ``timed`` tells
-    whether the times are the motion's own (a trajectory) or made up from a constant joint speed (a
-    path played back).
+    the retimer (else None); ``qddd`` (M, n) rad/s^3, the joint jerk where the retimer computed it (not
+    in the CSV). ``source`` names where it came from (a file, or empty); ``timed`` tells whether the
+    times are the motion's own (a trajectory) or made up from a constant joint speed (a path played
+    back). Not frozen: a producer may fill in a field it computes afterwards (``qddd``, ``tau``).
     """
 
     t: NDArray[np.float64]
@@ -48,6 +49,7 @@ class Motion:
     s: Optional[NDArray[np.float64]] = None
     sd: Optional[NDArray[np.float64]] = None
     sdd: Optional[NDArray[np.float64]] = None
+    qddd: Optional[NDArray[np.float64]] = None
     source: str = ""
     timed: bool = True
 
