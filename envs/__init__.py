@@ -12,7 +12,9 @@ itself loads no gymnasium) and loads the robot model; PyBullet and the env
 classes are imported on first use of ``World``, ``Contact`` or the env classes.
 """
 
-from envs.collision import BACKENDS, DEFAULT_RESOLUTION, CollisionChecker, make_checker
+from envs.collision import (
+    BACKENDS, DEFAULT_RESOLUTION, MOTION_RESOLUTION, Abilities, CollisionChecker, make_checker, make_verifier,
+)
 from envs.gym.registration import ENV_IDS, register_envs, register_when_gymnasium_loads
 from envs.robot import IKError, Robot, RobotFileError
 
@@ -30,8 +32,9 @@ _LAZY = {
 }
 
 __all__ = [
-    "ArmEnv", "ArmReachEnv", "ArmReachFlatEnv", "BACKENDS", "CollisionChecker", "Contact", "DEFAULT_RESOLUTION", "ENV_IDS", "IKError", "IRB140ReachEnv",
-    "IRB140ReachFlatEnv", "Robot", "RobotFileError", "World", "make_checker", "register_envs",
+    "Abilities", "ArmEnv", "ArmReachEnv", "ArmReachFlatEnv", "BACKENDS", "CollisionChecker", "Contact", "DEFAULT_RESOLUTION", "ENV_IDS", "IKError", "IRB140ReachEnv",
+    "IRB140ReachFlatEnv", "MOTION_RESOLUTION", "Robot", "RobotFileError", "World", "make_checker", "make_verifier",
+    "register_envs",
 ]
 
 

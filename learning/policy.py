@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from envs import CollisionChecker, Robot
+from planners.resolutions import VERIFY_RESOLUTION
 from scenes import Scene
 
 #: Joint step (rad) at which a rollout's steps are re-checked before it may be a path.
-RECHECK_RESOLUTION = np.radians(0.2)
+RECHECK_RESOLUTION = VERIFY_RESOLUTION  # the planners' dense re-check step, 0.2 degrees
 
 
 class PolicyFileError(ValueError):

@@ -24,7 +24,8 @@ from envs.robot.transforms import pose_matrix
 from planners.ompl_setup import DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, OPTIMIZING, PLANNERS, check_planner_name
 from planners.planning import plan
 from planners.request import PlanRequest, check_configuration
-from planners.result import VERIFY_RESOLUTION, Plan
+from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
+from planners.result import Plan
 
 
 def planner_params(name: str) -> dict[str, str]:
@@ -54,7 +55,7 @@ def planner_params(name: str) -> dict[str, str]:
 
 __all__ = [
     "DEFAULT_RESOLUTION", "FileFormatError", "IKError", "InvalidQuery", "MISSING_IN_BINDINGS", "OPTIMIZING",
-    "PLANNERS", "Plan", "PlanRequest", "PlannerParamError", "PlannersError", "UnknownPlanner", "VERIFY_RESOLUTION",
+    "PLANNERS", "PLANNING_RESOLUTION", "Plan", "PlanRequest", "PlannerParamError", "PlannersError", "UnknownPlanner", "VERIFY_RESOLUTION",
     "check_configuration", "check_ik_structure", "check_planner_name", "ik", "plan", "planner_params", "pose_matrix",
     "why_unreachable",
 ]

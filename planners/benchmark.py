@@ -12,9 +12,12 @@ same bounds, checker, resolution and objective):
   The bound Benchmark cannot count collision checks (a post-run event receives a copy of the run's
   properties, so it cannot add any) and simplifies with ``simplifySolution()``, not the thesis'
   three steps.
-* **own** -- a loop over ``planners.plan`` (seed ``seed + run``): validity checks while planning,
-  states before and after the thesis' simplification and its time (Table 3.3), the final
-  dense-verified path length.
+* **own** -- a loop over ``planners.plan``'s steps (``planners.planning.run`` on one request, built
+  and checked once per planner; seed ``seed + run``): validity checks while planning, states before
+  and after the thesis' simplification and its time (Table 3.3), the final dense-verified path
+  length, and the whole call's time beside planning alone. With ``recheck`` (a backend name), every
+  returned path is re-checked afterwards, in a separate pass, by a checker of that backend at 0.2
+  degrees per joint (``recheck_accepted``).
 
 Two planners are measured by the own loop only: AORRTC (segfaults inside ``ompl.tools.Benchmark``
 in 2.0.1) and BITstar (its ``getPlannerData``, which Benchmark calls after every run, leaks the
@@ -29,6 +32,7 @@ import math
 import os
 import platform
 import sys
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -36,10 +40,12 @@ import numpy as np
 
 from planners.io import atomic_path
 from planners.ompl_benchmark import ompl_benchmark, to_database
-from planners.ompl_setup import DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, PLANNERS, check_planner_name
-from planners.planning import plan
+from envs.collision.factory import make_verifier
+from planners.ompl_setup import MISSING_IN_BINDINGS, PLANNERS, check_planner_name
+from planners.planning import run
 from planners.postprocess import SIMPLIFY_STEPS
-from planners.request import check_configuration
+from planners.request import PlanRequest, checker_name, make_request, verifier_for
+from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
 
 if TYPE_CHECKING:
     from envs.collision.protocol import CollisionChecker
@@ -105,12 +111,17 @@ class BenchmarkResult:
             runs = self.own.get(name)
             if runs:
                 t = np.array([r["planning_time"] for r in runs])
+                call = np.array([r["call_time"] for r in runs])
                 ok = np.array([r["solved"] for r in runs], dtype=bool)
                 solved = [r for r in runs if r["solved"]]
+                rechecked = [r["recheck_accepted"] for r in solved if r.get("recheck_accepted") is not None]
                 row["own"] = {
                     "runs": len(runs), "not_found": int((~ok).sum()),
                     "time_mean": float(t.mean()), "time_max": float(t.max()), "time_min": float(t.min()),
                     "time_median": float(np.median(t)), "time_p95": float(np.percentile(t, 95)),
+                    "call_median": float(np.median(call)), "call_p95": float(np.percentile(call, 95)),
+                    "call_mean": float(call.mean()),
+                    "rechecked": len(rechecked), "recheck_accepted": int(sum(rechecked)),
                     "checks_mean": float(np.mean([r["checks_planning"] for r in runs])),
                     "length_mean": _mean([r["length"] for r in solved]),
                     "states_before_mean": _mean([r["states_before"] for r in solved]),
@@ -186,6 +197,21 @@ class BenchmarkResult:
         lines.append(
             f"{'thesis (RRT)':<16}{_range_of(t['before']):>16}{_range_of(t['after']):>18}{np.mean(t['time']):>10.4f}"
         )
+        lines += ["", f"The whole call -- planning alone (solve) and the whole call after the input checks "
+                      f"(planners.planning.run: solve, simplification, dense re-check by {cfg.get('verifier', '-')}, "
+                      f"interpolation), seconds; source: own loop"
+                      + (f"; accepted: paths re-checked by {cfg['recheck']} at 0.2 deg in a separate pass"
+                         if cfg.get("recheck") else ""),
+                  f"{'Planner':<16}{'runs':>5}{'solve med':>10}{'solve p95':>10}{'call med':>10}{'call p95':>10}"
+                  f"{'solved':>8}{'accepted':>10}"]
+        for name in cfg["planners"]:
+            own = s[name].get("own")
+            if not own:
+                continue
+            accepted = f"{own['recheck_accepted']}/{own['rechecked']}" if cfg.get("recheck") else "-"
+            lines.append(f"{name:<16}{own['runs']:>5}{own['time_median']:>10.5f}{own['time_p95']:>10.5f}"
+                         f"{own['call_median']:>10.5f}{own['call_p95']:>10.5f}"
+                         f"{own['runs'] - own['not_found']:>8}{accepted:>10}")
         notes = [f"{k}: {v}" for k, v in self.unavailable.items()]
         if notes:
             lines += ["", "Notes:"] + [f"  {n}" for n in notes]
@@ -233,32 +259,46 @@ def run_benchmark(
     out_dir: str = ".",
     *,
     seed: int | None = 1,
-    resolution: float = DEFAULT_RESOLUTION,
+    resolution: float = PLANNING_RESOLUTION,
     name: str = "cellplan",
     runs_for: dict[str, int] | None = None,
     use_ompl: bool = True,
     use_own: bool = True,
     progress: bool = True,
     scene_name: str | None = None,
+    recheck: str | None = None,
 ) -> BenchmarkResult:
     """Benchmark ``planner_names`` on ``start -> goal`` (rad) with ``checker`` (any
     ``envs.CollisionChecker``), ``runs`` runs each (or ``runs_for[planner]``), ``time_limit`` s per run;
     writes ``<name>.log`` (OMPL's format), ``<name>.db`` (Planner Arena), ``<name>.json`` and
     ``<name>_times.png`` into ``out_dir`` (created if missing; a file of that name is refused before any
     run). Names the bindings lack (LazyRRT) are kept as rows without numbers; other unknown names raise
-    ``UnknownPlanner``. Returns the ``BenchmarkResult``; ``.tables()`` formats Tables 4.1 and 3.3."""
+    ``UnknownPlanner``. The query is checked once (one ``PlanRequest``); each run only changes its
+    planner and seed. The paths are verified as ``plan`` verifies them (the checker's own dense
+    re-check, or the backend its ``abilities.verify_with`` names, built once for the benchmark);
+    ``recheck`` (a backend name, e.g. "bullet") re-checks every returned path in a separate pass after
+    the runs. Returns the ``BenchmarkResult``; ``.tables()`` formats Tables 4.1 and 3.3 and the whole
+    call's times."""
     runs_for = dict(runs_for or {})
     names = list(planner_names)
     _check_arguments(names, runs, runs_for, time_limit)
     check_out_dir(out_dir)
-    start = check_configuration(checker, start, "start")
-    goal = check_configuration(checker, goal, "goal")
-    os.makedirs(out_dir, exist_ok=True)
-
     available = [n for n in names if n in PLANNERS]
+    with verifier_for(checker, None) as dense:
+        request = make_request(checker, start, goal, planner=available[0] if available else "RRTConnect",
+                               time_limit=time_limit, seed=seed, resolution=resolution, verifier=dense)
+        return _run_benchmark(request, names, available, runs, runs_for, out_dir, name, use_ompl, use_own,
+                              progress, scene_name, recheck)
+
+
+def _run_benchmark(request: PlanRequest, names, available, runs, runs_for, out_dir, name, use_ompl, use_own,
+                   progress, scene_name, recheck) -> BenchmarkResult:
+    checker, start, goal = request.checker, request.start, request.goals[0]
+    time_limit, seed, resolution = request.time_limit, request.seed, request.resolution
+    os.makedirs(out_dir, exist_ok=True)
     result = BenchmarkResult(config={
         "name": name, "scene": scene_name or checker.scene.name, "robot": checker.robot.name,
-        "checker": "fast" if getattr(checker, "fast", False) else "bullet",
+        "checker": checker_name(checker), "verifier": request.verifier_name, "recheck": recheck,
         "start": start.tolist(), "goal": goal.tolist(), "planners": names,
         "runs": {n: runs_for.get(n, runs) for n in available}, "time_limit": float(time_limit),
         "resolution": float(resolution), "seed": seed, "machine": machine_note(),
@@ -286,9 +326,11 @@ def run_benchmark(
             result.files["log"] = logs[0] if len(logs) == 1 else ",".join(logs)
             result.files["db"] = to_database(logs, os.path.join(out_dir, f"{name}.db"))
         if use_own:
+            paths = {}
             for n in available:
-                result.own[n] = _own_runs(checker, start, goal, n, runs_for.get(n, runs), time_limit, seed,
-                                          resolution, bar)
+                result.own[n], paths[n] = _own_runs(request.replace(planner=n), runs_for.get(n, runs), bar)
+            if recheck is not None:
+                _recheck(checker, recheck, result.own, paths)
     _write_outputs(result, out_dir, name)
     return result
 
@@ -323,16 +365,20 @@ def _check_arguments(names: list[str], runs, runs_for: dict, time_limit) -> None
         raise ValueError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
 
 
-def _own_runs(checker, start, goal, planner: str, count: int, time_limit: float, seed: int | None,
-              resolution: float, bar) -> list[dict]:
-    """``count`` runs of ``planners.plan`` (seed ``seed + run``), one record each."""
-    records = []
+def _own_runs(request: PlanRequest, count: int, bar) -> tuple[list[dict], list[np.ndarray]]:
+    """``count`` runs of ``request`` (seed ``request.seed + run``): one record and one path (empty when
+    not solved) each. ``call_time``: the whole ``run`` call (s)."""
+    records, paths = [], []
     for i in range(count):
-        bar.set_postfix_str(f"{planner} (planners.plan)")
-        r = plan(checker, start, goal, planner=planner, time_limit=time_limit,
-                 seed=None if seed is None else seed + i, resolution=resolution)
+        bar.set_postfix_str(f"{request.planner} (planners.plan)")
+        seeded = request.replace(seed=None if request.seed is None else request.seed + i)
+        t0 = time.perf_counter()
+        r = run(seeded)
+        call = time.perf_counter() - t0
+        paths.append(r.path)
         records.append({
-            "solved": r.solved, "status": r.status, "planning_time": r.planning_time,
+            "solved": r.solved, "status": r.status, "planning_time": r.planning_time, "call_time": call,
+            "verifier": r.verifier,
             "checks": r.checks, "checks_planning": r.checks_by_step.get("planning", 0),
             "states_before": r.states_before_simplify, "states_after": r.states_after_simplify,
             "simplify_steps_time": sum(r.step_times.get(k, 0.0) for k in SIMPLIFY_STEPS),
@@ -340,7 +386,18 @@ def _own_runs(checker, start, goal, planner: str, count: int, time_limit: float,
             "states_final": len(r.path), "notes": list(r.notes),
         })
         bar.update(1)
-    return records
+    return records, paths
+
+
+def _recheck(checker, backend: str, own: dict[str, list[dict]], paths: dict[str, list[np.ndarray]]) -> None:
+    """Re-check every solved run's path with a new checker of ``backend`` for ``checker``'s cell, at
+    ``VERIFY_RESOLUTION`` per joint, every segment: ``recheck_accepted`` in each solved record."""
+    with make_verifier(checker, backend) as other:
+        for planner, records in own.items():
+            for record, P in zip(records, paths[planner]):
+                if record["solved"]:
+                    record["recheck_accepted"] = all(
+                        other.motion_valid(a, b, VERIFY_RESOLUTION) for a, b in zip(P[:-1], P[1:]))
 
 
 def _write_outputs(result: BenchmarkResult, out_dir: str, name: str) -> None:

@@ -40,8 +40,7 @@ def _common(parser: argparse.ArgumentParser, checker: str = "bullet") -> None:
                         help="motion-check step in rad of joint-space distance (default 0.05)")
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: none for plan, 1 for benchmark)")
     parser.add_argument("--checker", choices=("bullet", "fast"), default=checker,
-                        help=f"collision checker: PyBullet or the compiled fast backend (default {checker}); "
-                             "paths planned with the fast one are re-verified by PyBullet before they are returned")
+                        help=f"collision checker: PyBullet or the compiled fast backend (default {checker})")
 
 
 def _scene_names() -> str:
@@ -151,6 +150,9 @@ def plan_parser() -> argparse.ArgumentParser:
     parser.add_argument("--param", action="append", metavar="NAME=VALUE",
                         help="planner parameter by OMPL's name, e.g. range=1.0 (repeatable)")
     parser.add_argument("--out", default="validPath.csv", help="output path CSV (default validPath.csv)")
+    parser.add_argument("--verifier", choices=("bullet", "fast"), default=None,
+                        help="backend that re-checks the path at 0.2 deg before it is returned (default: the "
+                             "checker's own dense re-check, or the backend the checker asks for)")
     parser.add_argument("--verbose", action="store_true", help="show OMPL's info messages")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr (shown with --optimize)")
     seeds = parser.add_mutually_exclusive_group()
@@ -220,7 +222,8 @@ def _plan(args) -> int:
             result = planners.plan(
                 world, start, goal, planner=args.planner, time_limit=args.time, seed=args.seed,
                 simplify=not args.no_simplify, min_states=args.min_states, goal_pose=goal_pose,
-                optimize=args.optimize, verbose=args.verbose, sampler=sampler, **kw, **params,
+                optimize=args.optimize, verbose=args.verbose, sampler=sampler, verifier=args.verifier,
+                **kw, **params,
             )
     finally:
         world.close()
@@ -260,6 +263,9 @@ def benchmark_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-ompl", action="store_true", help="skip ompl.tools.Benchmark (own loop only)")
     parser.add_argument("--no-own", action="store_true", help="skip the planners.plan loop (OMPL Benchmark only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--recheck", choices=("bullet", "fast", "none"), default=None,
+                        help="after the runs, re-check every returned path with this backend at 0.2 deg in a "
+                             "separate pass (default: bullet when --checker is fast, else none)")
     return parser
 
 
@@ -303,6 +309,7 @@ def _benchmark(args) -> int:
         raise UserError(f"--out: {exc}") from None
     start = read_joint_file(args.start, degrees=args.degrees)
     goal = read_joint_file(args.goal, degrees=args.degrees)
+    recheck = args.recheck or ("bullet" if args.checker == "fast" else "none")
     world = _load_world(args)
     kw = {} if args.resolution is None else {"resolution": args.resolution}
     try:
@@ -310,7 +317,7 @@ def _benchmark(args) -> int:
             world, start, goal, names, runs=args.runs, time_limit=args.time, out_dir=args.out,
             seed=1 if args.seed is None else args.seed, name=args.name, runs_for=runs_for,
             use_ompl=not args.no_ompl, use_own=not args.no_own, progress=not args.quiet,
-            scene_name=args.scene, **kw,
+            scene_name=args.scene, recheck=None if recheck == "none" else recheck, **kw,
         )
     finally:
         world.close()

@@ -1,9 +1,10 @@
 """An OMPL motion validator that checks a whole edge in one Python call.
 
 OMPL's default (``DiscreteMotionValidator``) calls the Python state-validity callback once per state
-along an edge. ``EdgeValidator`` instead hands the whole edge to the checker: with the fast backend
-(``envs.collision.fast.FastChecker.edge_valid``) the states are checked in compiled code, raked (a comb over the
-whole edge, finer each round), so one Python call decides one edge. The states are OMPL's own: the
+along an edge. ``EdgeValidator`` instead hands the whole edge to the checker: a checker that declares
+whole-edge checks (``checker.abilities.edge_checks``: the fast backend's ``edge_valid``) checks the
+states in compiled code, raked (a comb over the whole edge, finer each round), so one Python call
+decides one edge; any other checker answers through ``motion_valid`` with the same states. The states are OMPL's own: the
 edge s1 -> s2 split into ceil(|s2 - s1| / resolution) equal segments (Euclidean joint-space distance,
 rad), every state checked, both ends included.
 
@@ -25,9 +26,10 @@ LAST_VALID_PLANNERS: frozenset[str] = frozenset({"KPIECE1", "BKPIECE1", "LBKPIEC
 
 
 class EdgeValidator(ob.MotionValidator):
-    """``checkMotion(s1, s2)`` by one call of ``checker.edge_valid(q1, q2, resolution)`` (the fast
-    backend), or of ``checker.motion_valid`` with a per-joint step chosen to give the same number of
-    states (any ``CollisionChecker``). ``resolution`` (rad): the longest Euclidean joint-space step."""
+    """``checkMotion(s1, s2)`` by one call of ``checker.edge_valid(q1, q2, resolution)`` when the checker
+    declares it (``abilities.edge_checks``), else of ``checker.motion_valid`` with a per-joint step
+    chosen to give the same number of states (any ``CollisionChecker``). ``resolution`` (rad): the
+    longest Euclidean joint-space step."""
 
     def __init__(self, si: ob.SpaceInformation, checker, resolution: float, dof: int):
         super().__init__(si)
@@ -35,8 +37,7 @@ class EdgeValidator(ob.MotionValidator):
             raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
         self._n = int(dof)
         self._resolution = float(resolution)
-        edge = getattr(checker, "edge_valid", None)
-        self._edge = edge if callable(edge) else self._by_motion_valid
+        self._edge = checker.edge_valid if checker.abilities.edge_checks else self._by_motion_valid
         self._checker = checker
         self.calls = 0
 

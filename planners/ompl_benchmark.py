@@ -44,18 +44,18 @@ def ompl_benchmark(checker, start, goal, names, runs, runs_for, time_limit, seed
     import ompl.tools as ot
     import ompl.util as ou
 
-    # One experiment per (run count, motion validator): with a compiled checker, the planners that need
-    # the three-argument checkMotion keep OMPL's per-state validator (planners.motion_validator), and a
-    # SimpleSetup has one validator for all its planners.
-    fast = bool(getattr(checker, "fast", False))
+    # One experiment per (run count, motion validator): with a checker that checks whole edges, the
+    # planners that need the three-argument checkMotion keep OMPL's per-state validator
+    # (planners.motion_validator), and a SimpleSetup has one validator for all its planners.
+    edges = checker.abilities.edge_checks
     groups: dict[tuple[int, bool], list[str]] = {}
     for n in names:
-        groups.setdefault((runs_for.get(n, runs), fast and n not in LAST_VALID_PLANNERS), []).append(n)
+        groups.setdefault((runs_for.get(n, runs), edges and n not in LAST_VALID_PLANNERS), []).append(n)
     counts = {count for count, _ in groups}
     logs = []
     for (count, edge), group in groups.items():
         suffix = "" if len(counts) == 1 else f"_{count}runs"
-        if fast and not edge and any(e for _, e in groups):
+        if edges and not edge and any(e for _, e in groups):
             suffix += "_perstate"
         log = os.path.join(out_dir, f"{name}{suffix}.log")
         with ompl_log_level(ou.LOG_ERROR):

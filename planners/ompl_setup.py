@@ -33,6 +33,7 @@ import ompl.util as ou
 
 from planners.errors import PlannerParamError, UnknownPlanner
 from planners.motion_validator import LAST_VALID_PLANNERS, EdgeValidator
+from planners.resolutions import PLANNING_RESOLUTION
 
 if TYPE_CHECKING:
     from envs.collision.protocol import CollisionChecker
@@ -51,10 +52,8 @@ OPTIMIZING: frozenset[str] = frozenset(
 #: Planners of the thesis (Tables 3.1, 4.1) that the 2.0.1 bindings do not expose (ompl#1419).
 MISSING_IN_BINDINGS: tuple[str, ...] = ("LazyRRT", "EST", "SBL", "LazyPRM")
 
-#: Default motion-check resolution (rad): the longest joint-space step (Euclidean norm over the six
-#: joints, so no joint moves more than this) between two states checked along a motion. For the
-#: IRB140 (space extent 18.31 rad) this is 0.0027 of the extent; OMPL's default is 0.01 (0.18 rad).
-DEFAULT_RESOLUTION = 0.05
+#: The name ``PLANNING_RESOLUTION`` (``planners.resolutions``) had until now, kept for callers.
+DEFAULT_RESOLUTION = PLANNING_RESOLUTION
 
 # declared OMPL parameter name -> bound setter(s), the first present on the planner is used
 _SETTERS: dict[str, tuple[str, ...]] = {
@@ -234,28 +233,28 @@ class Setup:
         self.ss = self.space = self.si = self.objective = self.validator = None  # type: ignore[assignment]
 
 
-def make_setup(checker: CollisionChecker, resolution: float = DEFAULT_RESOLUTION, optimize: bool = False,
+def make_setup(checker: CollisionChecker, resolution: float = PLANNING_RESOLUTION, optimize: bool = False,
                planner: str | None = None, edge_checks: bool | None = None) -> Setup:
     """SimpleSetup over ``checker`` (any ``envs.CollisionChecker``): bounds = its robot's joint limits,
     validity = ``checker.is_valid``, motion checks every ``resolution`` rad of joint-space distance,
     path-length objective.
 
     ``edge_checks``: check each edge in one call (``planners.motion_validator.EdgeValidator``) instead
-    of OMPL's per-state callbacks; None (default) means: when the checker is a compiled one
-    (``checker.fast``). Never for ``planner`` in ``LAST_VALID_PLANNERS`` (KPIECE1, BKPIECE1, LBKPIECE1),
+    of OMPL's per-state callbacks; None (default) means: when the checker declares whole-edge checks
+    (``checker.abilities.edge_checks``). Never for ``planner`` in ``LAST_VALID_PLANNERS`` (KPIECE1, BKPIECE1, LBKPIECE1),
     which need the three-argument ``checkMotion`` that a Python validator cannot serve (ompl#1442):
     those keep OMPL's default validator."""
     robot = checker.robot
     setup = bounded_setup(robot.lower, robot.upper, checker.is_valid, resolution, optimize)
     if edge_checks is None:
-        edge_checks = bool(getattr(checker, "fast", False))
+        edge_checks = checker.abilities.edge_checks
     if edge_checks and planner not in LAST_VALID_PLANNERS:
         setup.validator = EdgeValidator(setup.si, checker, float(resolution), robot.dof)
         setup.si.setMotionValidator(setup.validator)
     return setup
 
 
-def bounded_setup(lower, upper, is_valid: Callable[[np.ndarray], bool], resolution: float = DEFAULT_RESOLUTION,
+def bounded_setup(lower, upper, is_valid: Callable[[np.ndarray], bool], resolution: float = PLANNING_RESOLUTION,
                   optimize: bool = False) -> Setup:
     """SimpleSetup over the box ``lower``..``upper`` ((n,) rad) with ``is_valid((n,) float array) -> bool``
     as the state validity checker (``make_setup`` gives it a collision checker's; ``planner_params`` a

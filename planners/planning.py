@@ -30,13 +30,13 @@ import ompl.geometric as og
 import ompl.util as ou
 
 from planners.ompl_setup import (
-    DEFAULT_RESOLUTION, OPTIMIZING, declared_params, make_planner, make_setup, ompl_log_level, seed_ompl,
-    set_query,
+    OPTIMIZING, declared_params, make_planner, make_setup, ompl_log_level, seed_ompl, set_query,
 )
 from planners.ompl_setup import solve as solve_setup
 from planners.postprocess import finish
-from planners.request import PlanRequest, check_configuration, make_request
-from planners.result import VERIFY_RESOLUTION, Plan
+from planners.request import PlanRequest, check_configuration, make_request, verifier_for
+from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
+from planners.result import Plan
 from planners.lazy_chain import ChainStats, lazy_chain
 from planners.seeding import SAMPLER_PLANNERS, Sampler, SamplerStats, install
 
@@ -53,14 +53,14 @@ def plan(
     seed: int | None = None,
     simplify: bool | str = True,
     min_states: int = 20,
-    resolution: float = DEFAULT_RESOLUTION,
+    resolution: float = PLANNING_RESOLUTION,
     *,
     goal_pose=None,
     optimize: bool = False,
     verify_resolution: float = VERIFY_RESOLUTION,
     verbose: bool = False,
     sampler: Sampler | None = None,
-    verifier: CollisionChecker | None = None,
+    verifier: CollisionChecker | str | None = None,
     **planner_params,
 ) -> Plan:
     """Plan a collision-free joint-space path for ``checker.robot`` from ``start`` to a goal.
@@ -84,25 +84,34 @@ def plan(
     PRMstar and BKPIECE1 draw their samples from it; every other planner first searches a lazy
     roadmap over configurations drawn from it, then plans plainly if that finds no chain (see
     ``planners.seeding``); ``Plan.sampler_calls`` counts what was drawn.
-    ``verifier``: another ``CollisionChecker`` of the same robot and cell that re-checks the returned
-    path densely instead of ``checker`` (plan with a fast backend, verify with PyBullet); its checks are
-    counted in ``Plan.checks`` and ``checks_by_step``. With a compiled ``checker`` (``checker.fast``,
-    ``envs.make_checker(..., backend="fast")``) and no verifier, the verifier is a PyBullet ``World`` of
-    the same cell (``planners.request.bullet_verifier``): a path is returned only once PyBullet accepts
-    every segment at ``verify_resolution``; a segment it rejects is repaired (re-planned, re-verified by
-    PyBullet) or the plan is not solved, with a note either way. OMPL checks each edge in one call
-    to the compiled checker (``planners.motion_validator``).
+    ``verifier``: who re-checks the returned path densely instead of ``checker``: another
+    ``CollisionChecker`` of the same robot and cell (yours: not closed here), or a backend name
+    ("bullet": a PyBullet ``World`` of the same cell, built by ``envs.make_verifier`` for this call and
+    closed after it), or None: the backend the checker's ``abilities.verify_with`` names, else the
+    checker itself. The verifier's checks are counted in ``Plan.checks`` and ``checks_by_step``, and
+    ``Plan.verifier`` names it. A path is returned only once the verifier accepts every segment at
+    ``verify_resolution``; a segment it rejects is repaired (re-planned, re-verified) or the plan is
+    not solved, with a note either way. With a checker that declares whole-edge checks
+    (``abilities.edge_checks``: the fast backend) OMPL checks each edge in one call
+    (``planners.motion_validator``).
 
     Raises ``InvalidQuery`` (start/goal), ``UnknownPlanner``, ``PlannerParamError``, ``ValueError``
     (other arguments) before planning. Returns a ``Plan``; no exact solution gives ``solved=False``.
     """
-    request = make_request(
-        checker, start, goal, planner=planner, time_limit=time_limit, seed=seed, simplify=simplify,
-        min_states=min_states, resolution=resolution, goal_pose=goal_pose, optimize=optimize,
-        verify_resolution=verify_resolution, verifier=verifier, sampler=sampler, params=planner_params,
-    )
+    with verifier_for(checker, verifier) as dense:
+        request = make_request(
+            checker, start, goal, planner=planner, time_limit=time_limit, seed=seed, simplify=simplify,
+            min_states=min_states, resolution=resolution, goal_pose=goal_pose, optimize=optimize,
+            verify_resolution=verify_resolution, verifier=dense, sampler=sampler, params=planner_params,
+        )
+        return run(request, verbose=verbose)
+
+
+def run(request: PlanRequest, verbose: bool = False) -> Plan:
+    """Solve a checked ``request`` (``planners.request.make_request``) as ``plan`` does: the request is
+    not checked again, so a benchmark builds it once and runs it many times (``request.replace(seed=...)``)."""
     with ompl_log_level(ou.LOG_INFO if verbose else ou.LOG_ERROR):
-        if sampler is not None and request.planner not in SAMPLER_PLANNERS:
+        if request.sampler is not None and request.planner not in SAMPLER_PLANNERS:
             return solve_by_lazy_chain(request)
         return solve(request)
 
@@ -115,7 +124,7 @@ def _empty_result(request: PlanRequest, setup, **fields) -> Plan:
         planner=request.planner, planning_time=0.0, resolution=request.resolution,
         resolution_fraction=setup.fraction, verify_resolution=request.verify_resolution, seed=request.seed,
         time_limit=request.time_limit, start=request.start.copy(), goal=goals[0].copy() if len(goals) == 1 else None,
-        **fields,
+        verifier=request.verifier_name, **fields,
     )
 
 
@@ -193,5 +202,5 @@ def solve_by_lazy_chain(request: PlanRequest) -> Plan:
         setup.release()
 
 
-__all__ = ["OPTIMIZING", "Plan", "PlanRequest", "VERIFY_RESOLUTION", "check_configuration", "plan", "solve",
+__all__ = ["OPTIMIZING", "Plan", "PlanRequest", "VERIFY_RESOLUTION", "check_configuration", "plan", "run", "solve",
            "solve_by_lazy_chain"]

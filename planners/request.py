@@ -4,28 +4,33 @@ the solving (``planners.planning``) and post-processing (``planners.postprocess`
 ``make_request`` turns ``plan``'s arguments into a request, refusing bad input before any planning with
 one sentence: ``InvalidQuery`` for the start and goal (wrong length, NaN, outside the joint limits, in
 collision, an unreachable or fully blocked pose goal), ``ValueError`` for the other arguments. The
-checker is any ``envs.CollisionChecker``; nothing else of a world is used.
+checker is any ``envs.CollisionChecker``; nothing else of a world is used, and nothing is built here.
+
+``verifier_for`` decides who re-checks the returned paths (a checker given, a backend named, or the
+one the checker's ``abilities.verify_with`` asks for) and owns what it builds for that: the verifier
+it made through ``envs.collision.factory.make_verifier`` is closed when its block ends.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
-import weakref
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Iterator, Mapping
 
 import numpy as np
 
 from envs.robot.errors import IKError
 from envs.robot.kinematics import check_pose, ik, why_unreachable
 from planners.errors import InvalidQuery
-from planners.ompl_setup import DEFAULT_RESOLUTION, check_planner_name
-from planners.result import VERIFY_RESOLUTION
+from envs.collision.factory import make_verifier
+from envs.collision.protocol import CollisionChecker
+from planners.ompl_setup import check_planner_name
+from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
 
 if TYPE_CHECKING:
-    from envs.collision.protocol import CollisionChecker
     from planners.seeding import Sampler
 
 #: ``simplify`` values ``plan`` takes ("thesis" is the same as True).
@@ -56,7 +61,7 @@ class PlanRequest:
     seed: int | None = None
     simplify: bool | str = True
     min_states: int = 20
-    resolution: float = DEFAULT_RESOLUTION
+    resolution: float = PLANNING_RESOLUTION
     optimize: bool = False
     verify_resolution: float = VERIFY_RESOLUTION
     params: Mapping[str, object] = field(default_factory=lambda: MappingProxyType({}))
@@ -68,6 +73,12 @@ class PlanRequest:
     def dense_checker(self) -> "CollisionChecker":
         """The checker of the dense re-check: ``verifier`` when given, else ``checker``."""
         return self.checker if self.verifier is None else self.verifier
+
+    @property
+    def verifier_name(self) -> str:
+        """Who runs the dense re-check, in words: the backend name its abilities declare ("fast",
+        "bullet"), else the checker's class name."""
+        return checker_name(self.dense_checker)
 
     def checks(self) -> int:
         """Checks made so far by the checkers of this request (the planning checker's, plus the
@@ -94,11 +105,13 @@ class PlanRequest:
 
 def make_request(checker, start, goal=None, *, planner: str = "RRTConnect", time_limit: float = 5.0,
                  seed: int | None = None, simplify: bool | str = True, min_states: int = 20,
-                 resolution: float = DEFAULT_RESOLUTION,
+                 resolution: float = PLANNING_RESOLUTION,
                  goal_pose=None, optimize: bool = False,
                  verify_resolution: float = VERIFY_RESOLUTION,
                  verifier=None, sampler=None, params: Mapping[str, object] | None = None) -> PlanRequest:
-    """``plan``'s arguments checked and gathered into a ``PlanRequest`` (see ``plan`` for each)."""
+    """``plan``'s arguments checked and gathered into a ``PlanRequest`` (see ``plan`` for each).
+    ``verifier``: None (the planning checker re-checks its own paths) or a ``CollisionChecker`` of the
+    same robot (``verifier_for`` turns ``plan``'s other choices into one)."""
     name = check_planner_name(planner)
     time_limit = _positive("time_limit", time_limit, "seconds")
     resolution = _positive("resolution", resolution, "radians")
@@ -111,8 +124,9 @@ def make_request(checker, start, goal=None, *, planner: str = "RRTConnect", time
         raise ValueError(f"seed must be an integer or None, got {seed!r}")
     if sampler is not None and not callable(getattr(sampler, "draw", None)):
         raise ValueError(f"sampler must have a draw(n) method returning (n, 6) configurations, got {sampler!r}")
-    if verifier is None and getattr(checker, "fast", False):
-        verifier = bullet_verifier(checker)
+    if verifier is not None and not isinstance(verifier, CollisionChecker):
+        raise ValueError(f"verifier must be a collision checker (envs.CollisionChecker) or a backend name, "
+                         f"got {verifier!r}")
     if verifier is not None and verifier.robot.dof != checker.robot.dof:
         raise ValueError(f"the verifier checks a {verifier.robot.dof}-joint robot, the planning checker a "
                          f"{checker.robot.dof}-joint one")
@@ -126,23 +140,30 @@ def make_request(checker, start, goal=None, *, planner: str = "RRTConnect", time
     )
 
 
-_VERIFIERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+def checker_name(checker: "CollisionChecker") -> str:
+    """A checker in words: its declared backend ("fast", "bullet"), else its class name."""
+    return checker.abilities.backend or type(checker).__name__
 
 
-def bullet_verifier(checker) -> "CollisionChecker":
-    """The PyBullet ``envs.World`` that re-verifies the paths planned with a compiled ``checker``
-    (``checker.fast``): the same robot, scene and margin, built once per checker and moved to the
-    checker's scene whenever that changed. ``make_request`` uses it when no ``verifier`` is given, so a
-    path planned with the fast backend is only returned once PyBullet accepts it (pass
-    ``verifier=checker`` to verify with the fast backend itself)."""
-    from envs.collision.bullet.world import World
-
-    world = _VERIFIERS.get(checker)
-    if world is None:
-        world = _VERIFIERS[checker] = World(checker.robot, checker.scene, margin=getattr(checker, "margin", 0.0))
-    elif world.scene is not checker.scene:
-        world.set_scene(checker.scene)
-    return world
+@contextlib.contextmanager
+def verifier_for(checker: "CollisionChecker", verifier: "CollisionChecker | str | None") -> Iterator:
+    """The checker that re-checks ``checker``'s paths, for the length of the block: ``verifier`` itself
+    when it is a checker (the caller's: not closed here); for a backend name ("bullet", "fast"), None
+    (the planning checker itself) when ``checker`` is of that backend, else a new checker of it for the
+    same cell (``make_verifier``); for None, a new checker of the backend ``checker.abilities.verify_with``
+    names, or None when it names none. What this builds is closed when the block ends."""
+    if isinstance(verifier, str):
+        backend = verifier
+    elif verifier is None:
+        backend = checker.abilities.verify_with
+    else:
+        yield verifier
+        return
+    if backend is None or backend == checker.abilities.backend:
+        yield None
+        return
+    with make_verifier(checker, backend) as built:
+        yield built
 
 
 def check_configuration(checker, q, which: str) -> np.ndarray:
@@ -208,4 +229,5 @@ def _is_pose(goal) -> bool:
         return False
 
 
-__all__ = ["PlanRequest", "SIMPLIFY_CHOICES", "bullet_verifier", "check_configuration", "goal_configurations", "make_request"]
+__all__ = ["PlanRequest", "SIMPLIFY_CHOICES", "check_configuration", "checker_name", "goal_configurations",
+           "make_request", "verifier_for"]

@@ -7,10 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planners.ompl_setup import DEFAULT_RESOLUTION
-
-#: Per-joint step (rad) of the final dense re-check of every returned path: 0.2 degrees.
-VERIFY_RESOLUTION = math.radians(0.2)
+from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
 
 
 @dataclass
@@ -27,7 +24,9 @@ class Plan:
     ``checks``, plus the verifier's when one re-checked the path), split in ``checks_by_step``. ``length``: joint-space path length (sum of Euclidean segment
     lengths). ``states_before_simplify`` / ``states_after_simplify``: state counts of OMPL's
     solution and of the simplified path before interpolation (the thesis' Table 3.3). ``resolution``:
-    motion-check step OMPL used (rad; ``resolution_fraction`` of the space extent).
+    motion-check step OMPL used (rad; ``resolution_fraction`` of the space extent). ``verifier``: who
+    ran the dense re-check that passed (or rejected) the path: a backend name ("fast", "bullet") or the
+    checker's class name.
     """
 
     path: np.ndarray
@@ -43,7 +42,7 @@ class Plan:
     length: float = math.nan
     states_before_simplify: int = 0
     states_after_simplify: int = 0
-    resolution: float = DEFAULT_RESOLUTION
+    resolution: float = PLANNING_RESOLUTION
     resolution_fraction: float = math.nan
     verify_resolution: float = VERIFY_RESOLUTION
     seed: int | None = None
@@ -56,6 +55,7 @@ class Plan:
     sampler_calls: int = 0
     seeding: str = ""
     length_before_simplify: float = math.nan
+    verifier: str = ""
 
     def report(self) -> str:
         """A few lines for people: outcome, times, checks, states, length."""
@@ -65,7 +65,7 @@ class Plan:
             f"  planning time {self.planning_time:.4f} s (limit {self.time_limit:g} s), "
             f"{self.checks} validity checks ({self.checks_by_step.get('planning', 0)} while planning)",
             f"  motion-check resolution {self.resolution:.4g} rad ({self.resolution_fraction:.4%} of the extent), "
-            f"re-checked at {math.degrees(self.verify_resolution):.2g} deg",
+            f"re-checked at {math.degrees(self.verify_resolution):.2g} deg" + (f" by {self.verifier}" if self.verifier else ""),
         ]
         if self.exact:
             steps = ", ".join(f"{k} {v:.4f} s" for k, v in self.step_times.items())

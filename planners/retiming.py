@@ -15,9 +15,11 @@ import numpy as np
 
 import trajopt
 from envs import CollisionChecker, Robot
+from planners.resolutions import VERIFY_RESOLUTION
 
-#: Joint-space resolution (rad) at which the spline and the sampled trajectory are re-checked.
-CHECK_RESOLUTION = np.radians(0.2)
+#: The spline and the sampled trajectory are re-checked at the planners' dense step (this name is kept
+#: for callers: it is ``VERIFY_RESOLUTION``, 0.2 degrees).
+CHECK_RESOLUTION = VERIFY_RESOLUTION
 
 
 @dataclass

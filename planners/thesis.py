@@ -27,6 +27,7 @@ import scenes
 import trajopt
 from envs import Robot, World
 from planners.planning import plan
+from planners.resolutions import VERIFY_RESOLUTION
 from planners.retiming import retime_path, robot_limits
 
 #: The thesis' two cells (Figure 5.3: only a table; Figure 5.10: obstacle-clouded).
@@ -39,8 +40,6 @@ ACTIVE_TOLERANCE = 0.01
 #: (m, flange frame). There its static torque about axis 5 is 8.56 N m, ABB's wrist-torque rating for the
 #: IRB 140 (8.58 N m, product specification 3HAC041346-001): the farthest out a 6 kg load may sit.
 PAYLOAD_OFFSET = (0.0, 0.0, 0.08)
-#: Joint-space resolution (rad) of the collision re-check of fitted splines and sampled trajectories.
-CHECK_RESOLUTION = np.radians(0.2)
 
 
 @dataclass
@@ -186,10 +185,10 @@ def retime_thesis(world: World, scene: str, path: np.ndarray, model: str, grid: 
         def valid(q):
             return world.is_valid(np.concatenate([q, wrist]))
 
-    spline = trajopt.fit_checked_path(states, valid, resolution=CHECK_RESOLUTION)
+    spline = trajopt.fit_checked_path(states, valid, resolution=VERIFY_RESOLUTION)
     traj = trajopt.retime(spline, limits, inverse_dynamics=dynamics, grid=grid)
     samples = traj.sample(dt)
-    ok, _ = trajopt.check_trajectory(traj, valid, dt=dt, resolution=CHECK_RESOLUTION)
+    ok, _ = trajopt.check_trajectory(traj, valid, dt=dt, resolution=VERIFY_RESOLUTION)
     share, gap, per_joint = torque_activity(samples, limits)
     return ThesisRun(scene, model, path, traj, samples, limits, ok, share, gap, per_joint)
 

@@ -1,6 +1,7 @@
 """Planners depend on the ``envs.CollisionChecker`` protocol only: a pure-Python stand-in checker (a
-sphere obstacle in joint space, no PyBullet, no world) plans, seeds, benchmarks and verifies through
-``planners`` like a ``World`` does."""
+sphere obstacle in joint space, no PyBullet, no world) that declares no whole-edge checks, no compiled
+batches and no verifier plans, seeds, benchmarks and verifies through ``planners`` like a ``World``
+does; what a checker can do is read from its declared ``abilities``, never probed."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import pytest
 import envs
 import planners
 import scenes
-from envs import Robot
+from envs import Abilities, Robot
 from planners import plan
 from planners.postprocess import length
 
@@ -28,9 +29,11 @@ class SphereChecker:
     """A ``CollisionChecker`` in pure Python: a configuration is valid inside the robot's joint limits
     and outside a ball of ``radius`` rad around ``centre`` in joint space (Euclidean over all joints).
     It has the protocol's members and nothing else, so any other attribute a planner asked for would
-    raise ``AttributeError``."""
+    raise ``AttributeError``; its ``abilities`` declare nothing beyond the protocol (no ``edge_valid``,
+    a plain numpy batch, no second backend to verify its paths)."""
 
     __slots__ = ("robot", "scene", "checks", "centre", "radius", "closed")
+    abilities = Abilities()
 
     def __init__(self, robot: Robot, centre=(0.0,) * 6, radius: float = 0.6):
         self.robot = robot
@@ -106,16 +109,19 @@ def assert_clear_path(checker: SphereChecker, r, start, goal):
 def test_the_stand_in_is_a_collision_checker(robot):
     checker = SphereChecker(robot)
     assert isinstance(checker, envs.CollisionChecker)
+    assert not checker.abilities.edge_checks and not checker.abilities.batch_checks
+    assert checker.abilities.verify_with is None and not hasattr(checker, "edge_valid")
     assert not checker.motion_valid(START, GOAL, DENSE)  # the straight segment crosses the sphere
     assert checker.is_valid(START) and checker.is_valid(GOAL) and not checker.is_valid(np.zeros(6))
 
 
-@pytest.mark.parametrize("planner", ["RRTConnect", "BITstar", "KPIECE1"])
+@pytest.mark.parametrize("planner", ["RRTConnect", "BITstar", "KPIECE1", "PRM", "RRT"])
 def test_planners_plan_around_a_sphere_with_a_pure_python_checker(robot, planner):
     checker = SphereChecker(robot)
     before = checker.checks
     r = plan(checker, START, GOAL, planner=planner, time_limit=30.0, seed=3)
     assert r.checks == checker.checks - before  # the checker's own count, nothing else
+    assert r.verifier == "SphereChecker"  # no second backend: the checker re-checked its own path
     assert_clear_path(checker, r, START, GOAL)
     assert r.checks_by_step["planning"] > 0 and r.checks_by_step["verify"] > 0
     # Going around the sphere is longer than the blocked straight segment (2.4 rad).
@@ -170,6 +176,41 @@ class WallChecker(SphereChecker):
         return np.abs(Q[..., 0]) >= 0.1
 
 
+def test_a_named_verifier_backend_is_built_for_the_call_and_closed_after_it(robot, monkeypatch):
+    import planners.request
+
+    built = []
+
+    def recording(checker, backend=None):  # the factory's own function; the result is only recorded
+        built.append(envs.make_verifier(checker, backend))
+        return built[-1]
+
+    monkeypatch.setattr(planners.request, "make_verifier", recording)
+    checker = SphereChecker(robot)
+    r = plan(checker, START, GOAL, seed=3, verifier="bullet")
+    assert r.solved and r.verifier == "bullet" and len(built) == 1
+    world = built[0]
+    assert isinstance(world, envs.World) and world.robot is robot
+    assert r.checks == checker.checks + world.checks and world.checks == r.checks_by_step["verify"] > 0
+    with pytest.raises(RuntimeError, match="closed"):  # plan() closed what it built
+        world.is_valid(START)
+
+
+class BulletVerified(SphereChecker):
+    """The stand-in, declaring that PyBullet must re-verify its paths (as an approximate backend would)."""
+
+    __slots__ = ()
+    abilities = Abilities(verify_with="bullet")
+
+
+def test_a_declared_verifier_backend_re_checks_every_path(robot):
+    r = plan(BulletVerified(robot), START, GOAL, seed=3)
+    assert r.solved and r.verifier == "bullet" and r.checks_by_step["verify"] > 0
+    # Asking for the checker's own re-check by its object overrides the declaration.
+    own = BulletVerified(robot)
+    assert plan(own, START, GOAL, seed=3, verifier=own).verifier == "BulletVerified"
+
+
 def test_a_path_the_verifier_rejects_is_never_returned(robot):
     free = SphereChecker(robot, radius=0.0)  # nothing in the way while planning
     wall = WallChecker(robot)
@@ -203,6 +244,31 @@ def test_benchmark_runs_on_the_stand_in(robot, tmp_path):
     summary = result.summary()
     assert summary["RRTConnect"]["own"]["not_found"] == 0 and summary["PRM"]["ompl"]["runs"] == 2
     assert (tmp_path / "cellplan.json").is_file() and (tmp_path / "cellplan.db").is_file()
+
+
+class CountingChecker(SphereChecker):
+    """The stand-in, counting ``why_invalid`` calls (the input checks of a query)."""
+
+    __slots__ = ("asked",)
+
+    def __init__(self, robot: Robot):
+        super().__init__(robot)
+        self.asked = 0
+
+    def why_invalid(self, q) -> str | None:
+        self.asked += 1
+        return super().why_invalid(q)
+
+
+def test_a_benchmark_checks_its_query_once_not_per_run(robot, tmp_path):
+    from planners.benchmark import run_benchmark
+
+    checker = CountingChecker(robot)
+    result = run_benchmark(checker, START, GOAL, ["RRTConnect", "RRT"], runs=3, time_limit=10.0,
+                           out_dir=str(tmp_path), use_ompl=False, progress=False)
+    assert checker.asked == 2  # the start and the goal, once for six runs
+    own = result.summary()["RRTConnect"]["own"]
+    assert own["runs"] == 3 and own["not_found"] == 0 and own["call_median"] >= own["time_median"] > 0
 
 
 def test_planners_build_no_world_at_import_nor_for_planner_params():

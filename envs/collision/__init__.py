@@ -7,7 +7,8 @@ saying why a configuration is invalid, shared by the backends), ``bullet/`` (PyB
 Imports: the robot room and ``scenes`` only. Importing this package loads neither PyBullet nor numba.
 """
 
-from envs.collision.factory import BACKENDS, make_checker
-from envs.collision.protocol import DEFAULT_RESOLUTION, CollisionChecker
+from envs.collision.factory import BACKENDS, make_checker, make_verifier
+from envs.collision.protocol import DEFAULT_RESOLUTION, MOTION_RESOLUTION, Abilities, CollisionChecker
 
-__all__ = ["BACKENDS", "CollisionChecker", "DEFAULT_RESOLUTION", "make_checker"]
+__all__ = ["Abilities", "BACKENDS", "CollisionChecker", "DEFAULT_RESOLUTION", "MOTION_RESOLUTION", "make_checker",
+           "make_verifier"]

@@ -7,12 +7,19 @@ and no link of the robot penetrates another non-adjacent link (other than the ro
 pairs) or an object of the scene. Every method that takes a configuration raises ``ValueError`` with
 one sentence for NaN, infinity, a wrong shape or a non-numeric dtype.
 
-Adding a backend: implement these members (a class need not inherit from anything) and add a branch
-to ``envs.collision.factory.make_checker``. This module imports no backend.
+What a checker can do beyond the required answers is *declared*, never probed: ``abilities`` (an
+``Abilities``) says whether it checks whole edges in one call (``edge_valid``), whether its
+``is_valid_batch`` is compiled (so batches pay), and which backend, if any, must re-verify the paths
+planned with it. Planners read ``abilities`` and nothing else; a verifier backend is built by
+``envs.collision.factory.make_verifier`` and closed by whoever asked for it.
+
+Adding a backend: implement these members (a class need not inherit from anything), declare its
+``abilities``, and add a branch to ``envs.collision.factory.make_checker``. This module imports no backend.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
@@ -21,8 +28,34 @@ if TYPE_CHECKING:
     from envs.robot.model import Robot
     from scenes import Scene
 
-#: Joint-space step (rad, largest joint displacement between two checks) of ``motion_valid``.
-DEFAULT_RESOLUTION = 0.01
+#: Joint-space step (rad, largest joint displacement between two checks) of a checker's
+#: ``motion_valid`` when none is given. Not the planners' motion-check step
+#: (``planners.PLANNING_RESOLUTION``, 0.05 rad of Euclidean joint-space distance).
+MOTION_RESOLUTION = 0.01
+#: The name ``MOTION_RESOLUTION`` had until now (``envs.DEFAULT_RESOLUTION``), kept for callers.
+DEFAULT_RESOLUTION = MOTION_RESOLUTION
+
+
+@dataclass(frozen=True)
+class Abilities:
+    """What a checker declares it can do beyond the protocol's required answers.
+
+    ``backend``: the factory's name for it (one of ``envs.collision.factory.BACKENDS``), or "" for a
+    checker the factory does not build. ``edge_checks``: it has ``edge_valid(q0, q1, resolution) ->
+    bool``, deciding OMPL's states of a straight edge (ceil(|q1 - q0| / resolution) equal segments,
+    Euclidean joint-space norm, rad, both ends) in one call, without input checks (the planners'
+    motion validator uses it). ``batch_checks``: ``is_valid_batch`` runs compiled, so one batch of m
+    rows costs far less than m ``is_valid`` calls (planners then check whole paths and edge sets as
+    one batch). ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
+    planned with this checker before it is returned, or None when the checker's own dense re-check
+    is enough; that verifier is built by ``envs.collision.factory.make_verifier`` for the same robot,
+    scene and margin, and closed by whoever built it."""
+
+    backend: str = ""
+    edge_checks: bool = False
+    batch_checks: bool = False
+    verify_with: str | None = None
+
 
 def limit_bounds(lower, upper) -> tuple[np.ndarray, np.ndarray]:
     """The bounds a backend compares configurations with: the joint limits ``lower``, ``upper`` ((n,)
@@ -43,11 +76,13 @@ class CollisionChecker(Protocol):
 
     ``robot``: the ``envs.Robot`` checked; ``scene``: the current ``scenes.Scene``; ``checks``: the
     number of configurations checked so far (``is_valid`` calls, each row of ``is_valid_batch`` and each
-    state ``motion_valid`` looked at), which planners report."""
+    state ``motion_valid`` looked at), which planners report; ``abilities``: what else it can do
+    (``Abilities``; a class attribute is enough)."""
 
     robot: "Robot"
     scene: "Scene"
     checks: int
+    abilities: Abilities
 
     def set_scene(self, scene: "Scene | str") -> None:
         """Replace the cell (a ``Scene`` or a scene name/path)."""
@@ -58,7 +93,7 @@ class CollisionChecker(Protocol):
     def is_valid_batch(self, Q) -> np.ndarray:
         """Validity of each row of ``Q`` ((m, n) rad) as an (m,) bool array."""
 
-    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+    def motion_valid(self, q0, q1, resolution: float = MOTION_RESOLUTION) -> bool:
         """Whether the straight joint-space segment q0 -> q1 is valid at configurations at most
         ``resolution`` rad apart on every joint, both ends included."""
 

@@ -23,7 +23,7 @@ import numpy as np
 from envs.collision.bullet.client import pybullet as p
 from envs.collision.bullet.bodies import body_key as _body_key
 from envs.collision.bullet.bodies import make_bodies
-from envs.collision.protocol import DEFAULT_RESOLUTION, bisection_order, limit_bounds
+from envs.collision.protocol import MOTION_RESOLUTION, Abilities, bisection_order, limit_bounds
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
 from envs.collision.errors import WorldClosedError
 from envs.robot import Robot
@@ -57,8 +57,11 @@ class World:
 
     ``checks`` counts configurations checked (``is_valid`` calls, including those made by
     ``motion_valid``). Use as a context manager, or call ``close()``; after that every method that
-    needs the simulation raises ``WorldClosedError`` (a ``RuntimeError``) saying so.
+    needs the simulation raises ``WorldClosedError`` (a ``RuntimeError``) saying so. ``abilities``:
+    no whole-edge checks, no compiled batches (a batch is a loop of single checks), its own verifier.
     """
+
+    abilities = Abilities(backend="bullet")
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0):
         self.robot = robot if isinstance(robot, Robot) else Robot.load(robot)
@@ -234,7 +237,7 @@ class World:
         rows = as_configurations(Q, self._n)
         return np.fromiter((self.is_valid_unchecked(q) for q in rows.tolist()), dtype=bool, count=len(rows))
 
-    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+    def motion_valid(self, q0, q1, resolution: float = MOTION_RESOLUTION) -> bool:
         """Whether the straight joint-space segment q0 -> q1 is valid, checked at configurations at most
         ``resolution`` rad apart on every joint (both ends included)."""
         a, b = self._as_q(q0), self._as_q(q1)

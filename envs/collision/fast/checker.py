@@ -24,7 +24,7 @@ import math
 import numba
 import numpy as np
 
-from envs.collision.protocol import DEFAULT_RESOLUTION
+from envs.collision.protocol import MOTION_RESOLUTION, Abilities
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
 from envs.collision.fast import kernels
 from envs.collision.fast.gjk import HULL, collides, gjk
@@ -46,12 +46,13 @@ class FastChecker:
     ``robot``: a ``Robot`` or a robot name/path; ``scene``: a ``Scene``, a scene name/path, or None for
     an empty cell; ``margin`` (m) as in ``World``; ``threads``: numba threads for large batches
     (default 1, see ``is_valid_batch``). ``checks`` counts configurations checked (single
-    calls, batch rows, and the states ``motion_valid`` looked at). ``fast = True`` marks the backend
-    (``planners.ompl_setup`` then checks whole edges in one call). Holds no external resources;
-    ``close()`` and the context manager exist for the protocol.
+    calls, batch rows, and the states ``motion_valid`` looked at). ``abilities`` declares whole-edge
+    checks (``edge_valid``: ``planners.ompl_setup`` then checks each OMPL edge in one call) and compiled
+    batches, and that PyBullet re-verifies its paths. Holds no external resources; ``close()`` and the
+    context manager exist for the protocol.
     """
 
-    fast = True
+    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True, verify_with="bullet")
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
                  threads: int = 1):
@@ -147,7 +148,7 @@ class FastChecker:
         self.checks += len(Q)
         return out
 
-    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+    def motion_valid(self, q0, q1, resolution: float = MOTION_RESOLUTION) -> bool:
         """Whether the straight joint-space segment q0 -> q1 is valid, checked at configurations at most
         ``resolution`` rad apart on every joint (both ends included), the same states as
         ``World.motion_valid``, in a raked order (a comb over the whole edge, finer each round), so a
