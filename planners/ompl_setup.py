@@ -23,7 +23,7 @@ from __future__ import annotations
 import contextlib
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Callable
 
 import numpy as np
@@ -219,6 +219,16 @@ class Setup:
     resolution: float  # rad
     fraction: float  # of the space's maximum extent, as OMPL takes it
     validator: EdgeValidator | None = None  # the whole-edge validator, when installed
+    settings: dict = field(default_factory=dict)  # (planner name, parameters) -> declared_params after set-up
+
+    def planner_settings(self, planner, name: str, params) -> dict[str, str]:
+        """``declared_params(planner)`` of a planner ``make_planner`` built on this set-up with ``params``
+        and set up: read from OMPL once per (name, parameters) of this set-up (printing them costs about
+        0.2 ms; they depend only on those and on the space) and copied afterwards."""
+        key = (name, tuple(sorted((k, str(v)) for k, v in dict(params).items())))
+        if key not in self.settings:
+            self.settings[key] = declared_params(planner)
+        return dict(self.settings[key])
 
     def state(self, q) -> ob.State:
         s = self.space.allocState()
@@ -285,7 +295,8 @@ def bounded_setup(lower, upper, is_valid: Callable[[np.ndarray], bool], resoluti
 def make_planner(setup: Setup, name: str, params: dict | None = None):
     """An ``ompl.geometric.<name>`` planner on ``setup`` with ``params`` applied."""
     planner = getattr(og, check_planner_name(name))(setup.si)
-    set_params(planner, name, dict(params or {}))
+    if params:
+        set_params(planner, name, dict(params))
     return planner
 
 
@@ -359,6 +370,18 @@ def _straight_segment(setup: Setup, start, goals):
         if setup.si.checkMotion(a, b):
             return og.PathGeometric(setup.si, a, b)
     return None
+
+
+#: Random generators that a first ``SpaceInformation.setup()`` creates in OMPL 2.0.1 (each takes the
+#: next seed of the global seed generator; measured, and guarded by tests/test_planners.py).
+SPACE_SETUP_SEEDS = 2
+
+
+def replay_space_setup_seeds() -> None:
+    """Take the seeds a first ``SpaceInformation.setup()`` takes, where a kept set-up skips it, so a
+    seeded run on a kept set-up draws the planner's seeds a fresh set-up's run draws."""
+    for _ in range(SPACE_SETUP_SEEDS):
+        ou.RNG()
 
 
 def seed_ompl(seed: int) -> None:

@@ -30,7 +30,7 @@ import ompl.geometric as og
 import ompl.util as ou
 
 from planners.ompl_setup import (
-    OPTIMIZING, declared_params, make_planner, make_setup, ompl_log_level, seed_ompl, set_query,
+    OPTIMIZING, make_planner, make_setup, ompl_log_level, replay_space_setup_seeds, seed_ompl, set_query,
 )
 from planners.ompl_setup import solve as solve_setup
 from planners.postprocess import finish
@@ -39,6 +39,7 @@ from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
 from planners.result import Plan
 from planners.lazy_chain import ChainStats, lazy_chain
 from planners.seeding import SAMPLER_PLANNERS, Sampler, SamplerStats, install
+from planners.setup_cache import borrowed_setup
 
 if TYPE_CHECKING:
     from envs.collision.protocol import CollisionChecker
@@ -131,11 +132,27 @@ def _empty_result(request: PlanRequest, setup, **fields) -> Plan:
 def solve(request: PlanRequest) -> Plan:
     """Solve ``request`` with its planner (seeded from its sampler when it has one, for the planners
     of ``SAMPLER_PLANNERS``) and post-process an exact solution (``planners.postprocess.finish``)."""
+    if request.sampler is not None:  # the sampler is installed into the set-up: a fresh one
+        if request.seed is not None:
+            seed_ompl(request.seed)  # before any OMPL object exists, so every RNG instance is seeded from it
+        setup = make_setup(request.checker, request.resolution, optimize=request.optimize, planner=request.planner)
+        try:
+            return _solve_on(request, setup)
+        finally:
+            setup.release()
+    with borrowed_setup(request.checker, request.resolution, request.optimize, request.planner) as setup:
+        # A kept set-up holds no random generator that planning uses (the planner, its samplers and the
+        # simplifier, built below, draw their seeds now), so seeding here reproduces a fresh set-up's run
+        # (with the seeds its SpaceInformation.setup() took replayed: _solve_on).
+        if request.seed is not None:
+            seed_ompl(request.seed)
+        return _solve_on(request, setup)
+
+
+def _solve_on(request: PlanRequest, setup) -> Plan:
+    """``solve`` on ``setup`` (which the caller releases or gives back)."""
     checker = request.checker
     checks0 = request.checks()
-    if request.seed is not None:
-        seed_ompl(request.seed)  # before any OMPL object exists, so every RNG instance is seeded from it
-    setup = make_setup(checker, request.resolution, optimize=request.optimize, planner=request.planner)
     stats, alive = SamplerStats(), []
     if request.sampler is not None:
         alive = install(setup, checker, request.sampler, stats, seed=request.seed or 0)
@@ -144,8 +161,10 @@ def solve(request: PlanRequest) -> Plan:
         set_query(setup, request.start, request.goals)
         planner = make_planner(setup, request.planner, dict(request.params))
         setup.ss.setPlanner(planner)
+        if setup.si.isSetup():  # a kept set-up: take the seeds a first SpaceInformation.setup() takes
+            replay_space_setup_seeds()
         setup.ss.setup()
-        result.params = declared_params(planner)
+        result.params = setup.planner_settings(planner, request.planner, request.params)
         del planner
 
         t0 = time.perf_counter()
@@ -166,7 +185,6 @@ def solve(request: PlanRequest) -> Plan:
         return finish(request, setup, solution.path, result, checks0, solve)
     finally:
         alive.clear()
-        setup.release()
 
 
 def solve_by_lazy_chain(request: PlanRequest) -> Plan:

@@ -1,18 +1,20 @@
 """Post-processing of an exact OMPL solution, as the thesis did (3.4.4-3.4.5), then verified:
 
-1. Simplify: ``simplify=True``/"thesis": ``PathSimplifier.reduceVertices``, ``collapseCloseVertices``,
-   ``smoothBSpline`` (the thesis' ``simplifySolution``), each timed; "ompl": OMPL 2.0.1's own
+1. Simplify: ``simplify=True``/"thesis": ``PathSimplifier.reduceVertices``, ``collapseCloseVertices``
+   (OMPL's), then ``smoothBSpline`` (OMPL's algorithm in numpy, each pass's edge checks as one batch:
+   ``planners.smoothing``; the same states as OMPL's), each timed; "ompl": OMPL 2.0.1's own
    ``simplifySolution()``, which adds shortcutting and path repair to those three; False: none.
-2. Dense re-check: every segment with ``motion_valid`` of the request's ``dense_checker`` (the
-   ``verifier`` when given, else the planning checker) at ``verify_resolution`` (default 0.2 deg per
-   joint). OMPL checked motions only every ``resolution`` rad, so a smoothed path can graze an obstacle
+2. Dense re-check: every segment by the request's ``dense_checker`` (the ``verifier`` when given, else
+   the planning checker) at ``verify_resolution`` (default 0.2 deg per joint), the whole path as one
+   compiled batch where the checker declares batches (``planners.batch_checks.segments_valid``), else
+   one ``motion_valid`` per segment. OMPL checked motions only every ``resolution`` rad, so a smoothed path can graze an obstacle
    between its checks (about 1.5% of runs on the benchmark query): then the path before smoothing is
    used (after reduceVertices + collapseCloseVertices), then OMPL's raw solution; if that fails too,
    each failing segment is re-planned (RRTConnect at a quarter of the resolution) and spliced in. A
    path that still fails is never returned (``solved=False``).
-3. ``PathGeometric.interpolate`` to at least ``min_states`` states (collinear points: the geometry the
-   dense check verified is unchanged); the first row is exactly the start, the last exactly the goal
-   reached (``pin_ends``).
+3. Interpolation to at least ``min_states`` states (``planners.smoothing.interpolate``: OMPL's
+   ``PathGeometric.interpolate`` in numpy; collinear points, so the geometry the dense check verified
+   is unchanged); the first row is exactly the start, the last exactly the goal reached (``pin_ends``).
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ from typing import Callable
 import numpy as np
 import ompl.geometric as og
 
+from planners.batch_checks import segments_valid
 from planners.request import PlanRequest
 from planners.result import Plan
+from planners.smoothing import interpolate, smooth_bspline
 
 #: The thesis' simplification steps, in order.
 SIMPLIFY_STEPS = ("reduceVertices", "collapseCloseVertices", "smoothBSpline")
@@ -61,8 +65,9 @@ def length(P: np.ndarray) -> float:
 
 
 def bad_segments(checker, P: np.ndarray, step: float) -> list[int]:
-    """Indices i of the segments P[i] -> P[i + 1] that ``checker.motion_valid`` rejects at ``step`` rad."""
-    return [i for i in range(len(P) - 1) if not checker.motion_valid(P[i], P[i + 1], step)]
+    """Indices i of the segments P[i] -> P[i + 1] that ``checker`` rejects at ``step`` rad per joint
+    (``motion_valid``'s states; one batch where the checker declares compiled batches)."""
+    return np.flatnonzero(~segments_valid(checker, P, step)).tolist()
 
 
 def finish(request: PlanRequest, setup, path, result: Plan, checks0: int, replan: Replan) -> Plan:
@@ -83,10 +88,7 @@ def finish(request: PlanRequest, setup, path, result: Plan, checks0: int, replan
             result.status += " (failed the dense re-check)"
             return result
     if len(P) < request.min_states:
-        interpolated = og.PathGeometric(setup.si, [setup.state(q) for q in P])
-        log.run("interpolate", lambda: interpolated.interpolate(request.min_states))
-        P = states(interpolated, dim)
-        del interpolated
+        P = log.run("interpolate", lambda: interpolate(P, request.min_states))
     P = pin_ends(P, request.start, request.goals)
     result.goal = P[-1].copy()
     result.path = P
@@ -97,30 +99,29 @@ def finish(request: PlanRequest, setup, path, result: Plan, checks0: int, replan
     return result
 
 
-def _simplified(request: PlanRequest, setup, path, result: Plan, log: StepLog) -> list[tuple[object, str | None]]:
-    """The simplified path first, then the fallbacks (label = what ``result.simplified`` says when
-    that path is used): the thesis' path before smoothing, then OMPL's raw solution."""
+def _simplified(request: PlanRequest, setup, path, result: Plan, log: StepLog) -> list[tuple[np.ndarray, str | None]]:
+    """The simplified path ((N, n) array) first, then the fallbacks (label = what ``result.simplified``
+    says when that path is used): the thesis' path before smoothing, then OMPL's raw solution."""
     ss = setup.ss
-    raw = og.PathGeometric(path)
+    dim = request.checker.robot.dof
+    raw = states(path, dim)
     simplify = request.simplify
-    candidates: list[tuple[object, str | None]] = []
     if simplify in (True, "thesis"):
         simplifier = og.PathSimplifier(setup.si)
         log.run("reduceVertices", lambda: simplifier.reduceVertices(path))
         log.run("collapseCloseVertices", lambda: simplifier.collapseCloseVertices(path))
-        reduced = og.PathGeometric(path)
-        log.run("smoothBSpline", lambda: simplifier.smoothBSpline(path))
         del simplifier
+        reduced = states(path, dim)
+        smoothed = log.run("smoothBSpline", lambda: smooth_bspline(request.checker, reduced, request.resolution))
         result.simplified = "thesis: " + " + ".join(SIMPLIFY_STEPS)
-        candidates = [(path, None), (reduced, "thesis: reduceVertices + collapseCloseVertices (smoothing rejected)")]
+        candidates = [(smoothed, None), (reduced, "thesis: reduceVertices + collapseCloseVertices (smoothing rejected)")]
     elif simplify == "ompl" and ss.haveExactSolutionPath():
         log.run("simplifySolution", lambda: ss.simplifySolution())
-        path = ss.getSolutionPath()
         result.simplified = "OMPL simplifySolution"
-        candidates = [(path, None)]
+        candidates = [(states(ss.getSolutionPath(), dim), None)]
     else:
-        candidates = [(path, None)]
-    result.states_after_simplify = path.getStateCount()
+        candidates = [(raw, None)]
+    result.states_after_simplify = len(candidates[0][0])
     if simplify:
         candidates.append((raw, "none (simplification rejected)"))
     return candidates
@@ -131,11 +132,10 @@ def _first_verified(request: PlanRequest, candidates, result: Plan, log: StepLog
     candidate and its failing segment indices. Fills ``result.simplified`` and ``states_after_simplify``
     for the path used, and a note for each rejected one."""
     checker = request.dense_checker
-    for k, (candidate, label) in enumerate(candidates):
-        P = states(candidate, dim)
+    for k, (P, label) in enumerate(candidates):
         bad = log.run("verify", lambda: bad_segments(checker, P, request.verify_resolution))
         if k:
-            result.states_after_simplify = candidate.getStateCount()
+            result.states_after_simplify = len(P)
             result.simplified = label
         if not bad:
             return P, bad

@@ -48,11 +48,12 @@ class FastChecker:
     (default 1, see ``is_valid_batch``). ``checks`` counts configurations checked (single
     calls, batch rows, and the states ``motion_valid`` looked at). ``abilities`` declares whole-edge
     checks (``edge_valid``: ``planners.ompl_setup`` then checks each OMPL edge in one call) and compiled
-    batches, and that PyBullet re-verifies its paths. Holds no external resources; ``close()`` and the
-    context manager exist for the protocol.
+    batches (planners re-check whole paths as one batch), and no second backend: its own dense re-check
+    verifies its paths (PyBullet's stays available, ``plan(..., verifier="bullet")``). Holds no
+    external resources; ``close()`` and the context manager exist for the protocol.
     """
 
-    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True, verify_with="bullet")
+    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True)
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
                  threads: int = 1):
