@@ -9,7 +9,10 @@ Importing the package builds no world.
         result.path  # (N, 6) rad, N >= 20
 
 Units: radians, metres, seconds. Modules: ``planning`` (``plan``: the steps), ``request`` (the frozen
-``PlanRequest`` and the input checks), ``postprocess`` (simplify, dense re-check, repair, exact ends),
+``PlanRequest``, the input checks, who verifies), ``postprocess`` (simplify, dense re-check, repair,
+exact ends), ``smoothing`` and ``batch_checks`` (OMPL's smoothing and interpolation in numpy, motions
+checked as one batch), ``setup_cache`` (OMPL set-ups kept across queries), ``many`` (``plan_many``:
+queries over processes), ``profiling`` (where a call's time goes), ``resolutions`` (the two steps),
 ``result`` (``Plan``), ``ompl_setup`` (what the OMPL 2.0.1 bindings allow: planners, parameters,
 objective, workarounds), ``seeding`` (samplers into OMPL), ``benchmark`` and ``ompl_benchmark``
 (Table 4.1), ``io`` and ``cli`` (files and command lines).
@@ -22,6 +25,7 @@ from envs.robot.kinematics import check_structure as check_ik_structure
 from envs.robot.kinematics import ik, why_unreachable
 from envs.robot.transforms import pose_matrix
 from planners.ompl_setup import DEFAULT_RESOLUTION, MISSING_IN_BINDINGS, OPTIMIZING, PLANNERS, check_planner_name
+from planners.many import PlanPool, plan_many
 from planners.planning import plan
 from planners.request import PlanRequest, check_configuration
 from planners.resolutions import PLANNING_RESOLUTION, VERIFY_RESOLUTION
@@ -55,7 +59,8 @@ def planner_params(name: str) -> dict[str, str]:
 
 __all__ = [
     "DEFAULT_RESOLUTION", "FileFormatError", "IKError", "InvalidQuery", "MISSING_IN_BINDINGS", "OPTIMIZING",
-    "PLANNERS", "PLANNING_RESOLUTION", "Plan", "PlanRequest", "PlannerParamError", "PlannersError", "UnknownPlanner", "VERIFY_RESOLUTION",
-    "check_configuration", "check_ik_structure", "check_planner_name", "ik", "plan", "planner_params", "pose_matrix",
+    "PLANNERS", "PLANNING_RESOLUTION", "Plan", "PlanPool", "PlanRequest", "PlannerParamError", "PlannersError", "UnknownPlanner", "VERIFY_RESOLUTION",
+    "check_configuration", "check_ik_structure", "check_planner_name", "ik", "plan", "plan_many", "planner_params",
+    "pose_matrix",
     "why_unreachable",
 ]

@@ -128,3 +128,16 @@ def test_benchmark_script_writes_log_db_json_png(query):
         assert db.execute("select count(*) from runs").fetchone()[0] == 4
     assert (folder / "cellplan_times.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "leak" not in out.stderr
+
+
+def test_benchmark_script_times_the_whole_call_and_re_checks_with_pybullet(query):
+    out = run(BENCH, "--scene", "benchmark", "--start", "start", "--goal", "goal", "--planners", "RRTConnect",
+              "--runs", "3", "--time", "5", "--checker", "fast", "--no-ompl", "--out", "whole", "--quiet", cwd=query)
+    assert out.returncode == 0, out.stderr
+    assert "The whole call" in out.stdout and "re-checked by bullet at 0.2 deg" in out.stdout
+    data = json.loads((query / "whole" / "cellplan.json").read_text())
+    own = data["summary"]["RRTConnect"]["own"]
+    assert data["config"]["checker"] == "fast" and data["config"]["verifier"] == "fast"
+    assert data["config"]["recheck"] == "bullet" and own["rechecked"] == own["recheck_accepted"] == 3
+    assert own["call_median"] > own["time_median"] > 0
+    assert all(r["verifier"] == "fast" and r["call_time"] > r["planning_time"] for r in data["runs"]["own"]["RRTConnect"])

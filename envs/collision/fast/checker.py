@@ -134,12 +134,16 @@ class FastChecker:
     def is_valid_batch(self, Q) -> np.ndarray:
         """``is_valid`` of each row of ``Q`` ((m, n) rad) as an (m,) bool array, compiled, on one numba
         thread; with ``threads`` > 1, batches of ``PARALLEL_ROWS`` rows or more are spread over that many
-        threads (on a busy machine threads cost more than they bring: measure first). The one-thread
-        path runs the same chunked kernel (measured 1.4x faster than a plain loop over the rows)."""
+        threads (on a busy machine threads cost more than they bring: measure first). On one thread
+        the rows go straight to the chunk worker (``kernels.check_rows``, one scratch set for all rows:
+        measured 1.4x faster than a plain loop over them), without starting a parallel region, whose
+        launch waits for numba's thread pool (milliseconds on a busy machine)."""
         Q = as_configurations(Q, self._n)
         out = np.empty(len(Q), dtype=np.bool_)
-        if len(Q):
-            threads = self.threads if len(Q) >= PARALLEL_ROWS else 1
+        threads = self.threads if len(Q) >= PARALLEL_ROWS else 1
+        if threads == 1:
+            kernels.check_rows(Q, out, 0, len(Q), *self._args)
+        elif len(Q):
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
             try:

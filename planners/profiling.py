@@ -1,0 +1,137 @@
+"""Where the time of a ``plan()`` call goes: in OMPL (C++), in the collision kernels (numba), or in
+Python (everything else: the callbacks' glue, the request, numpy, the post-processing's bookkeeping).
+
+``profile_plan`` runs the same query ``runs`` times twice: plainly, for the call's wall-clock and CPU
+time and each step's time (``Plan.planning_time`` and ``Plan.step_times``), and under ``cProfile``,
+whose own time per function (``tottime``) is summed by where the function lives: the compiled kernels
+(``envs.collision.fast.kernels`` and ``gjk``: numba dispatchers, which cProfile sees as Python
+functions, their argument unboxing included), OMPL (cProfile does not see nanobind's methods, so their
+C++ work counts in the own time of the few functions that call the bindings, ``OMPL_CALLERS``, their
+few Python lines included; Python callbacks from OMPL count where they run), and the rest. The profiler slows Python down, so its
+split is given as shares of the profiled time, beside the plain run's absolute times. Also measured:
+the motion validator's overhead per edge (an OMPL ``checkMotion`` call through
+``planners.motion_validator.EdgeValidator`` against the bare compiled edge check, on a one-state edge).
+"""
+
+from __future__ import annotations
+
+import cProfile
+import pstats
+import time
+
+import numpy as np
+
+from planners.planning import plan
+
+#: Files whose functions count as the collision kernels.
+KERNEL_FILES = ("envs/collision/fast/kernels.py", "envs/collision/fast/gjk.py")
+
+#: (file, function) of the functions whose own time is OMPL's C++ work: they call the bindings
+#: (solve, set-up, planner, query, simplifier steps, reading states) and little else.
+OMPL_CALLERS = {
+    ("planners/ompl_setup.py", "solve"), ("planners/ompl_setup.py", "bounded_setup"),
+    ("planners/ompl_setup.py", "make_planner"), ("planners/ompl_setup.py", "set_query"),
+    ("planners/ompl_setup.py", "state"), ("planners/ompl_setup.py", "release"),
+    ("planners/planning.py", "_solve_on"), ("planners/postprocess.py", "<lambda>"),
+    ("planners/postprocess.py", "states"), ("planners/postprocess.py", "<listcomp>"),
+    ("planners/setup_cache.py", "borrowed_setup"),
+}
+
+
+def _where(key: tuple) -> str:
+    filename, _, name = key
+    path = filename.replace("\\", "/")
+    if any(path.endswith(f) for f in KERNEL_FILES):
+        return "kernels"
+    if any(path.endswith(f) and name == n for f, n in OMPL_CALLERS):
+        return "OMPL"
+    return "Python"
+
+
+def profile_plan(checker, start, goal, runs: int = 100, planner: str = "RRTConnect", seed: int = 0,
+                 **plan_kwargs) -> dict:
+    """Profile ``runs`` calls ``plan(checker, start, goal, planner=planner, seed=seed + i, **plan_kwargs)``.
+    Returns plain data: ``call`` (wall and CPU ms: median, p95), ``steps`` (median ms per step),
+    ``shares`` (OMPL, kernels, Python: fractions of the profiled time), ``solved``, ``verifier``, and
+    ``edge_overhead_us`` (the motion validator's cost per edge above the compiled check, µs)."""
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise ValueError(f"runs must be a positive integer, got {runs!r}")
+    plan(checker, start, goal, planner=planner, seed=seed, **plan_kwargs)  # load everything once
+    wall, cpu, plans = [], [], []
+    for i in range(runs):
+        t0, c0 = time.perf_counter(), time.thread_time()
+        plans.append(plan(checker, start, goal, planner=planner, seed=seed + i, **plan_kwargs))
+        cpu.append(time.thread_time() - c0)
+        wall.append(time.perf_counter() - t0)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for i in range(runs):
+        plan(checker, start, goal, planner=planner, seed=seed + i, **plan_kwargs)
+    profiler.disable()
+    totals = {"OMPL": 0.0, "kernels": 0.0, "Python": 0.0}
+    for key, (_, _, tottime, _, _) in pstats.Stats(profiler).stats.items():
+        totals[_where(key)] += tottime
+    whole = sum(totals.values()) or 1.0
+    steps: dict[str, list[float]] = {"planning": [p.planning_time for p in plans]}
+    for p in plans:
+        for k, v in p.step_times.items():
+            steps.setdefault(k, []).append(v)
+    return {
+        "runs": runs, "planner": planner, "checker": checker.abilities.backend or type(checker).__name__,
+        "solved": sum(p.solved for p in plans), "verifier": sorted({p.verifier for p in plans}),
+        "call": {"wall_median_ms": _ms(np.median(wall)), "wall_p95_ms": _ms(np.percentile(wall, 95)),
+                 "cpu_median_ms": _ms(np.median(cpu)), "cpu_p95_ms": _ms(np.percentile(cpu, 95))},
+        "steps": {k: _ms(np.median(v + [0.0] * (runs - len(v)))) for k, v in steps.items()},
+        "shares": {k: v / whole for k, v in totals.items()},
+        "profiled_ms_per_call": _ms(whole / runs),
+        "edge_overhead_us": edge_overhead_us(checker),
+    }
+
+
+def edge_overhead_us(checker, calls: int = 2000) -> float | None:
+    """CPU µs one OMPL ``checkMotion`` costs above the checker's bare ``edge_valid`` on the same
+    one-state edge (the home pose to itself); None for a checker without whole-edge checks."""
+    if not checker.abilities.edge_checks:
+        return None
+    from planners.ompl_setup import make_setup
+
+    setup = make_setup(checker, planner="RRTConnect")
+    try:
+        q = [float(v) for v in checker.robot.home]
+        a, b = setup.state(q), setup.state(q)
+        si, edge, res = setup.si, checker.edge_valid, setup.resolution
+        t0 = time.thread_time()
+        for _ in range(calls):
+            si.checkMotion(a, b)
+        through_ompl = time.thread_time() - t0
+        t0 = time.thread_time()
+        for _ in range(calls):
+            edge(q, q, res)
+        bare = time.thread_time() - t0
+        return (through_ompl - bare) / calls * 1e6
+    finally:
+        setup.release()
+
+
+def _ms(seconds) -> float:
+    return float(seconds) * 1e3
+
+
+def table(result: dict) -> str:
+    """The profile as text."""
+    c, s = result["call"], result["shares"]
+    lines = [
+        f"plan() with {result['planner']} on the {result['checker']} checker, {result['runs']} runs, "
+        f"{result['solved']} solved, verified by {', '.join(result['verifier'])}",
+        f"whole call: wall median {c['wall_median_ms']:.3f} ms (p95 {c['wall_p95_ms']:.3f}), "
+        f"CPU median {c['cpu_median_ms']:.3f} ms (p95 {c['cpu_p95_ms']:.3f})",
+        "steps (median ms): " + ", ".join(f"{k} {v:.3f}" for k, v in result["steps"].items()),
+        f"profiled time ({result['profiled_ms_per_call']:.3f} ms per call under cProfile): "
+        + ", ".join(f"{k} {v:.0%}" for k, v in s.items()),
+    ]
+    if result["edge_overhead_us"] is not None:
+        lines.append(f"motion validator overhead per edge above the compiled check: {result['edge_overhead_us']:.2f} µs")
+    return "\n".join(lines)
+
+
+__all__ = ["KERNEL_FILES", "OMPL_CALLERS", "edge_overhead_us", "profile_plan", "table"]
