@@ -35,6 +35,9 @@ def benchmark_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-ompl", action="store_true", help="skip ompl.tools.Benchmark (own loop only)")
     parser.add_argument("--no-own", action="store_true", help="skip the planners.plan loop (OMPL Benchmark only)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--recheck", choices=("bullet", "fast", "none"), default=None,
+                        help="after the runs, re-check every returned path with this backend at 0.2 deg in a "
+                             "separate pass (default: bullet when --checker is fast, else none)")
     return parser
 
 
@@ -82,6 +85,7 @@ def _benchmark(args) -> int:
     common.check_out_dir(args.out, "--out")  # and that it can be written in
     start = read_joint_file(args.start, degrees=args.degrees)
     goal = read_joint_file(args.goal, degrees=args.degrees)
+    recheck = args.recheck or ("bullet" if args.checker == "fast" else "none")
     world = load_checker(args)
     kw = {} if args.resolution is None else {"resolution": args.resolution}
     try:
@@ -89,7 +93,7 @@ def _benchmark(args) -> int:
             world, start, goal, names, runs=args.runs, time_limit=args.time, out_dir=args.out,
             seed=1 if args.seed is None else args.seed, name=args.name, runs_for=runs_for,
             use_ompl=not args.no_ompl, use_own=not args.no_own, progress=not args.quiet,
-            scene_name=args.scene, **kw,
+            scene_name=args.scene, recheck=None if recheck == "none" else recheck, **kw,
         )
     finally:
         world.close()

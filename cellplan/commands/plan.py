@@ -27,8 +27,7 @@ def add_query_options(parser: argparse.ArgumentParser, checker: str = "bullet") 
                         help="motion-check step in rad of joint-space distance (default 0.05)")
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: none for plan, 1 for benchmark)")
     parser.add_argument("--checker", choices=("bullet", "fast"), default=checker,
-                        help=f"collision checker: PyBullet or the compiled fast backend (default {checker}); "
-                             "paths planned with the fast one are re-verified by PyBullet before they are returned")
+                        help=f"collision checker: PyBullet or the compiled fast backend (default {checker})")
 
 
 def _scene_names() -> str:
@@ -89,6 +88,9 @@ def plan_parser() -> argparse.ArgumentParser:
     parser.add_argument("--param", action="append", metavar="NAME=VALUE",
                         help="planner parameter by OMPL's name, e.g. range=1.0 (repeatable)")
     parser.add_argument("--out", default="validPath.csv", help="output path CSV (default validPath.csv)")
+    parser.add_argument("--verifier", choices=("bullet", "fast"), default=None,
+                        help="backend that re-checks the path at 0.2 deg before it is returned (default: the "
+                             "checker's own dense re-check, or the backend the checker asks for)")
     parser.add_argument("--verbose", action="store_true", help="show OMPL's info messages")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr (shown with --optimize)")
     seeds = parser.add_mutually_exclusive_group()
@@ -156,7 +158,8 @@ def _plan(args) -> int:
             result = planners.plan(
                 world, start, goal, planner=args.planner, time_limit=args.time, seed=args.seed,
                 simplify=not args.no_simplify, min_states=args.min_states, goal_pose=goal_pose,
-                optimize=args.optimize, verbose=args.verbose, sampler=sampler, **kw, **params,
+                optimize=args.optimize, verbose=args.verbose, sampler=sampler, verifier=args.verifier,
+                **kw, **params,
             )
     finally:
         world.close()

@@ -24,7 +24,7 @@ import math
 import numba
 import numpy as np
 
-from envs.collision.protocol import DEFAULT_RESOLUTION
+from envs.collision.protocol import MOTION_RESOLUTION, Abilities
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
 from envs.collision.fast import kernels
 from envs.collision.fast.gjk import HULL, collides, gjk
@@ -46,12 +46,14 @@ class FastChecker:
     ``robot``: a ``Robot`` or a robot name/path; ``scene``: a ``Scene``, a scene name/path, or None for
     an empty cell; ``margin`` (m) as in ``World``; ``threads``: numba threads for large batches
     (default 1, see ``is_valid_batch``). ``checks`` counts configurations checked (single
-    calls, batch rows, and the states ``motion_valid`` looked at). ``fast = True`` marks the backend
-    (``planners.ompl_setup`` then checks whole edges in one call). Holds no external resources;
-    ``close()`` and the context manager exist for the protocol.
+    calls, batch rows, and the states ``motion_valid`` looked at). ``abilities`` declares whole-edge
+    checks (``edge_valid``: ``planners.ompl_setup`` then checks each OMPL edge in one call) and compiled
+    batches (planners re-check whole paths as one batch), and no second backend: its own dense re-check
+    verifies its paths (PyBullet's stays available, ``plan(..., verifier="bullet")``). Holds no
+    external resources; ``close()`` and the context manager exist for the protocol.
     """
 
-    fast = True
+    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True)
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
                  threads: int = 1):
@@ -132,12 +134,16 @@ class FastChecker:
     def is_valid_batch(self, Q) -> np.ndarray:
         """``is_valid`` of each row of ``Q`` ((m, n) rad) as an (m,) bool array, compiled, on one numba
         thread; with ``threads`` > 1, batches of ``PARALLEL_ROWS`` rows or more are spread over that many
-        threads (on a busy machine threads cost more than they bring: measure first). The one-thread
-        path runs the same chunked kernel (measured 1.4x faster than a plain loop over the rows)."""
+        threads (on a busy machine threads cost more than they bring: measure first). On one thread
+        the rows go straight to the chunk worker (``kernels.check_rows``, one scratch set for all rows:
+        measured 1.4x faster than a plain loop over them), without starting a parallel region, whose
+        launch waits for numba's thread pool (milliseconds on a busy machine)."""
         Q = as_configurations(Q, self._n)
         out = np.empty(len(Q), dtype=np.bool_)
-        if len(Q):
-            threads = self.threads if len(Q) >= PARALLEL_ROWS else 1
+        threads = self.threads if len(Q) >= PARALLEL_ROWS else 1
+        if threads == 1:
+            kernels.check_rows(Q, out, 0, len(Q), *self._args)
+        elif len(Q):
             before = numba.get_num_threads()
             numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
             try:
@@ -147,7 +153,7 @@ class FastChecker:
         self.checks += len(Q)
         return out
 
-    def motion_valid(self, q0, q1, resolution: float = DEFAULT_RESOLUTION) -> bool:
+    def motion_valid(self, q0, q1, resolution: float = MOTION_RESOLUTION) -> bool:
         """Whether the straight joint-space segment q0 -> q1 is valid, checked at configurations at most
         ``resolution`` rad apart on every joint (both ends included), the same states as
         ``World.motion_valid``, in a raked order (a comb over the whole edge, finer each round), so a
