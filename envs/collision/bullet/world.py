@@ -89,9 +89,22 @@ class World:
         ``removeBody`` keeps the bodies' collision and visual shapes (bullet3 #3319, about 4 kB each), so
         once ``_REBUILD_AFTER_SHAPES`` shapes have been created since the last rebuild the simulation is
         reset and rebuilt from scratch, which frees them: memory stays bounded however many scenes are
-        set."""
+        set.
+
+        A scene with an object (other than a floor) that intersects the base is refused with a
+        ValueError, and the world keeps the scene it had."""
         self._require_open()
         scene = load_scene(scene) if isinstance(scene, str) else scene
+        previous = self.scene
+        try:
+            self._load_scene(scene)
+        except ValueError:
+            self._load_scene(previous)  # it was accepted before, so it is again
+            raise
+
+    def _load_scene(self, scene: Scene) -> None:
+        """``set_scene``'s work: the obstacle bodies of ``scene`` created (or kept), then the base
+        checked (ValueError when an object intersects it; the bodies stay until the next call)."""
         cid = self._cid
         needed = sum(len(obj.mesh.parts) if obj.type == "mesh" else 1 for obj in scene.objects)
         reusable: dict[tuple, list[int]] = {}
@@ -285,12 +298,14 @@ class World:
     def clearance(self, q, max_distance: float = 1.0) -> float:
         """Smallest distance (m) between the robot's moving links and the scene at ``q`` (negative when
         penetrating); ``max_distance`` when nothing is closer than that. The base against the floor is
-        not counted."""
+        not counted. ``max_distance`` (m) must be a positive number (ValueError otherwise)."""
         self._require_open()
         q = self._as_q(q)
+        if not (isinstance(max_distance, (int, float, np.floating)) and math.isfinite(max_distance) and max_distance > 0):
+            raise ValueError(f"max_distance must be a positive number of metres, got {max_distance!r}")
+        best = float(max_distance)
         cid = self._cid
         p.resetJointStatesMultiDof(self._robot_id, self._joints, [[v] for v in q], physicsClientId=cid)
-        best = float(max_distance)
         for body in self._body_names:
             for pt in p.getClosestPoints(self._robot_id, body, max_distance, physicsClientId=cid):
                 if pt[3] == -1 and body in self._floor_ids:

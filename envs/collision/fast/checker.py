@@ -4,13 +4,14 @@ PyBullet ``envs.World`` from the same robot and scene files, without PyBullet.
 Validity is World's: ``q`` inside the joint limits (inclusive, compared as ``envs.collision.protocol.limit_bounds``
 says), no robot link closer than ``margin`` (m, default 0: touching is allowed) to a scene object or to
 a link it is checked against (not its parent or child, not a pair of the robot file's
-``allowed_collisions``). The solids are PyBullet's (``envs.collision.fast.geometry``): the robot's capsules,
-spheres, boxes and cylinders and the scene's boxes, cylinders, spheres and convex mesh parts, with
-Bullet's 1 mm collision margin where Bullet puts it, compared by exact distances (closed form for
-capsule-capsule and capsule-box, GJK otherwise). A pair GJK cannot separate to within 1e-7 m counts as
-colliding: the backend may call a configuration invalid that PyBullet calls valid (a grazing contact),
-never the reverse. As in World, the fixed base never meets the scene, and a scene that intersects the
-base is refused when it is set.
+``allowed_collisions``). The solids are the files' own, exactly (``envs.collision.fast.geometry``): the
+robot's capsules, spheres, boxes and cylinders and the scene's boxes, cylinders, spheres and convex
+mesh parts (their hulls), with sharp edges, rims and corners and no margin added, compared by exact
+distances (closed form for capsule-capsule and capsule-box, GJK otherwise). A pair GJK cannot
+separate to within 1e-7 m counts as colliding, so no configuration is called valid where two shapes
+overlap. PyBullet rounds box and cylinder edges by 1 mm and sweeps meshes 1 mm outward, so the two
+backends differ there (the README's contract section). As in World, the fixed base never meets the
+scene, and a scene that intersects the base is refused when it is set.
 
 Every answer is a pure function of ``q`` and the scene: nothing is cached between calls, so answers
 never depend on the order of calls. The first use in a fresh checkout compiles the kernels (about
@@ -228,8 +229,11 @@ class FastChecker:
         """A lower bound (m, exact to 1e-7 m) on the smallest distance between the robot's links and
         the scene at ``q``; ``max_distance`` when nothing is closer. The base against the floor is not
         counted. Negative means penetrating; the value is then minus the sum of the pair's sweep radii
-        (capsule and sphere radii; -1e-9 m for boxes and cylinders), not the depth."""
+        (capsule and sphere radii; -1e-9 m for two boxes, cylinders or hulls), not the depth.
+        ``max_distance`` (m) must be a positive number (ValueError otherwise), as in World."""
         q = as_configuration(q, self._n)
+        if not (isinstance(max_distance, (int, float, np.floating)) and math.isfinite(max_distance) and max_distance > 0):
+            raise ValueError(f"max_distance must be a positive number of metres, got {max_distance!r}")
         rg, sg = self._rg, self._sg
         return float(kernels.clearance(q, rg.dh, rg.link, rg.kind, rg.radius, rg.local, rg.dims, rg.bound,
                                        *self._scene_args, sg.floor, float(max_distance)))

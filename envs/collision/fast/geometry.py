@@ -2,14 +2,14 @@
 
 Every collision shape is a convex *core* swept by a sphere of radius ``radius`` (m): a capsule is a
 segment core with its radius, a sphere a point core with its radius; boxes, cylinders and convex mesh
-parts are their own cores, swept by Bullet's margin (below). Two shapes collide when the distance between their cores is
-below the sum of their radii, which the kernels decide exactly with GJK (``envs.collision.fast.gjk``).
+parts are their own cores with radius 0. Two shapes collide when the distance between their cores is
+below the sum of their radii, which the kernels decide exactly with closed forms or GJK
+(``envs.collision.fast.gjk``).
 
-The solids are PyBullet's, so that both backends answer the same question. Bullet gives boxes and
-cylinders (the scene's, and the robot's, which ``envs.World`` loads as implicit cylinders) a collision
-margin of ``BULLET_MARGIN`` (1 mm) *inside* their extents: the solid is the box or cylinder shrunk by
-the margin and swept by a sphere of that radius (its edges and corners rounded by 1 mm), which is
-exactly what is built here. Convex mesh parts get the margin *outside*: the hull swept by 1 mm.
+The solids are the files' own, exactly: a box has sharp edges and corners, a cylinder a sharp rim,
+and a mesh part is its convex hull with nothing added. (PyBullet, the other backend, rounds every
+box and cylinder edge by Bullet's 1 mm collision margin and sweeps mesh hulls 1 mm outward; the README's
+contract section gives the measured difference.)
 
 Core kinds (``KIND_*``) and per-shape ``dims`` (m): point (0, 0, 0); segment (half-length, 0, 0) along
 the local z axis; box (half extents); cylinder (radius, half-height, 0) along the local z axis; hull
@@ -32,9 +32,6 @@ from envs.robot import Robot
 from scenes import Scene, quaternion_matrix
 
 KIND_POINT, KIND_SEGMENT, KIND_BOX, KIND_CYLINDER, KIND_HULL = 0, 1, 2, 3, 4
-
-#: Bullet's collision margin (m) for the shapes PyBullet builds from URDF files and createCollisionShape.
-BULLET_MARGIN = 0.001
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,19 +91,18 @@ def robot_geometry(robot: Robot) -> RobotGeometry:
     for i, lk in enumerate(robot.links):
         for shape in lk.shapes:
             pose = np.asarray(shape.pose, dtype=float)
-            if shape.kind == "box":  # margin inside: rounded edges
-                k, r, dm = KIND_BOX, BULLET_MARGIN, _shrunk(np.asarray(shape.dims, dtype=float) / 2.0)
-                b = float(np.linalg.norm(dm)) + r
+            if shape.kind == "box":
+                k, r, dm = KIND_BOX, 0.0, np.asarray(shape.dims, dtype=float) / 2.0
+                b = float(np.linalg.norm(dm))
             elif shape.kind == "sphere":
                 k, r, dm = KIND_POINT, float(shape.dims[0]), np.zeros(3)
                 b = r
             elif shape.kind == "capsule":
                 k, r, dm = KIND_SEGMENT, float(shape.dims[0]), np.array([shape.dims[1] / 2.0, 0.0, 0.0])
                 b = r + dm[0]
-            else:  # cylinder (implicit in World): margin inside, rounded edges
-                k, r = KIND_CYLINDER, BULLET_MARGIN
-                dm = _shrunk(np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0]))
-                b = float(np.hypot(dm[0], dm[1])) + r
+            else:  # cylinder
+                k, r, dm = KIND_CYLINDER, 0.0, np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0])
+                b = float(np.hypot(dm[0], dm[1]))
             link.append(i)
             kind.append(k)
             radius.append(r)
@@ -139,12 +135,11 @@ def scene_geometry(scene: Scene) -> SceneGeometry:
         pose[:, :3] = quaternion_matrix(obj.orientation)
         pose[:, 3] = obj.position
         floor = obj.role == "floor"
-        if obj.type == "box":  # margin inside: rounded edges
-            rows.append((KIND_BOX, BULLET_MARGIN, pose, _shrunk(np.asarray(obj.size, dtype=float) / 2.0), None, floor, j))
+        if obj.type == "box":
+            rows.append((KIND_BOX, 0.0, pose, np.asarray(obj.size, dtype=float) / 2.0, None, floor, j))
         elif obj.type == "cylinder":
             r, h = obj.size
-            rows.append((KIND_CYLINDER, BULLET_MARGIN, pose, _shrunk(np.array([r, h / 2.0, 0.0])),
-                         None, floor, j))
+            rows.append((KIND_CYLINDER, 0.0, pose, np.array([r, h / 2.0, 0.0]), None, floor, j))
         elif obj.type == "sphere":
             rows.append((KIND_POINT, float(obj.size[0]), pose, np.zeros(3), None, floor, j))
         else:
@@ -153,7 +148,7 @@ def scene_geometry(scene: Scene) -> SceneGeometry:
                 part_pose = np.zeros((3, 4))
                 part_pose[:, :3] = np.eye(3)
                 part_pose[:, 3] = world.mean(axis=0)
-                rows.append((KIND_HULL, BULLET_MARGIN, part_pose, np.zeros(3), world, floor, j))  # margin outside
+                rows.append((KIND_HULL, 0.0, part_pose, np.zeros(3), world, floor, j))
     count = len(rows)
     verts, vstart, vcount = [], np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.int64)
     bcenter, bradius = np.zeros((count, 3)), np.zeros(count)
@@ -183,11 +178,6 @@ def scene_geometry(scene: Scene) -> SceneGeometry:
         floor=np.array([r[5] for r in rows], dtype=np.bool_), owner=np.array([r[6] for r in rows], dtype=np.int64),
         names=tuple(scene.objects[r[6]].name for r in rows),
     )
-
-
-def _shrunk(half: np.ndarray) -> np.ndarray:
-    """Half extents less Bullet's inside margin (never below zero)."""
-    return np.maximum(np.asarray(half, dtype=float) - BULLET_MARGIN, 0.0)
 
 
 def _aabb_half(kind: int, radius: float, rot: np.ndarray, dims: np.ndarray) -> np.ndarray:
