@@ -1,9 +1,12 @@
 #!/usr/bin/env python
-"""Agreement of the compiled fast backend with PyBullet on uniformly random configurations over the
-standard scenes and random scenes of every family, and on configurations bisected to within 1e-4 rad
-of PyBullet's collision boundary: misses (fast valid, PyBullet penetrating) with
-PyBullet's depth, false alarms (fast invalid, PyBullet valid) with the fast backend's depth. Prints
-tables, writes JSON, and exits 1 if any miss is deeper than 1 mm.
+"""Agreement of the compiled fast backend with PyBullet, and the measured difference between their
+contracts, on uniformly random configurations over the standard scenes and random scenes of every
+family, and on configurations bisected to within 1e-4 rad of each backend's collision boundary.
+PyBullet's misses (it alone calls a configuration valid: the exact shapes overlap, at the edges its
+1 mm margin rounds) with the exact depth; PyBullet's alarms (it alone calls a configuration invalid:
+meshes it sweeps 1 mm outward) with its own depth; both by object type. Prints tables, writes JSON,
+and exits 1 if the fast backend calls a configuration valid where PyBullet penetrates deeper than its
+1 mm mesh sweep plus 0.01 mm (no difference between the contracts explains that).
 
     python scripts/check_agreement.py [--configs 8000] [--random-per-family 5] [--boundary 200]
                                       [--out out/agreement.json]
@@ -27,35 +30,38 @@ def main() -> int:
     parser.add_argument("--configs", type=int, default=8000, help="random configurations per scene")
     parser.add_argument("--random-per-family", type=int, default=5, help="random scenes per family (seeds 0..k-1)")
     parser.add_argument("--boundary", type=int, default=200,
-                        help="segments per scene bisected to PyBullet's collision boundary (2 configurations each)")
+                        help="segments per scene bisected to each backend's collision boundary (2 configurations each)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="out/agreement.json", help="JSON file to write")
     args = parser.parse_args()
     if args.configs < 1 or args.random_per_family < 0 or args.boundary < 0:
         fail("--configs must be at least 1, --random-per-family and --boundary at least 0")
     uniform, boundary = run_agreement(args.configs, args.random_per_family, args.seed, args.boundary)
-    print(f"{'scene':<14}{'configs':>9}{'valid':>8}{'misses':>8}{'false alarms':>14}"
-          f"{'boundary':>10}{'misses':>8}{'false alarms':>14}")
+    print(f"{'scene':<14}{'configs':>9}{'valid':>8}{'PyBullet misses':>17}{'alarms':>8}"
+          f"{'boundary':>10}{'misses':>8}{'alarms':>8}")
     for row, near in zip(uniform.rows, boundary.rows or [None] * len(uniform.rows)):
-        line = f"{row['scene']:<14}{row['configs']:>9}{row['valid']:>8}{row['misses']:>8}{row['false_alarms']:>14}"
+        line = (f"{row['scene']:<14}{row['configs']:>9}{row['valid']:>8}{row['bullet_misses']:>17}"
+                f"{row['bullet_alarms']:>8}")
         if near is not None:
-            line += f"{near['configs']:>10}{near['misses']:>8}{near['false_alarms']:>14}"
+            line += f"{near['configs']:>10}{near['bullet_misses']:>8}{near['bullet_alarms']:>8}"
         print(line)
-    for title, result in (("uniform", uniform), ("near the boundary", boundary)):
+    for title, result in (("uniform", uniform), ("near the boundaries", boundary)):
         if not result.configs:
             continue
         print(f"\n{title}: {result.configs:,} configurations in {len(result.rows)} scenes: {result.both_valid:,} valid "
-              f"and {result.both_invalid:,} invalid for both; {result.misses} misses ({result.deep_misses} deeper than "
-              f"{MISS_DEPTH * 1000:g} mm); {result.false_alarms} false alarms "
-              f"({100 * result.false_alarm_share:.3f}% of the configurations PyBullet calls valid)")
-        for which, label in (("misses", "misses by PyBullet's depth"), ("false_alarms", "false alarms by the fast depth")):
-            print("  " + label + ": " + ", ".join(f"{k} {v}" for k, v in result.histogram(which)))
+              f"and {result.both_invalid:,} invalid for both; PyBullet alone valid (its misses against the exact "
+              f"shapes) {result.bullet_misses}, PyBullet alone invalid (its alarms) {result.bullet_alarms} "
+              f"({100 * result.differ_share:.3f}% differ); fast valid where PyBullet is deeper than "
+              f"{MISS_DEPTH * 1000:g} mm: {result.deep_misses}")
+        for which, label in (("misses", "PyBullet's misses by exact depth"), ("alarms", "PyBullet's alarms by its depth")):
+            print("  " + label + ": " + ", ".join(f"{k} {v}" for k, v in result.histogram(which) if v)
+                  + "; by object: " + (", ".join(f"{k} {v}" for k, v in result.kinds(which).items()) or "-"))
     write_json(args.out, {"machine": machine_info(), "uniform": uniform.to_json(), "boundary": boundary.to_json()})
     print(f"wrote {args.out}")
     deep = uniform.deep_misses + boundary.deep_misses
     if deep:
         print(f"check_agreement.py: error: {deep} configurations valid for the fast backend "
-              f"penetrate deeper than {MISS_DEPTH * 1000:g} mm in PyBullet", file=sys.stderr)
+              f"penetrate deeper than {MISS_DEPTH * 1000:g} mm in PyBullet (more than its mesh sweep)", file=sys.stderr)
         return 1
     return 0
 

@@ -17,6 +17,7 @@ imitated PyBullet's rounding (a box corner on the flange's rim was valid 0.94 mm
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -259,3 +260,44 @@ def test_a_margin_moves_the_contract_outwards_at_a_corner_too(robots):
     assert 0.005 - 1e-5 <= _flip(fast, make, 0.003, 0.007) <= 0.005 + 1e-5
     fast.set_scene(make(0.002))
     assert fast.why_invalid(Q0) == "collision: link_6 is 2.0 mm from o, closer than the margin of 5.0 mm"
+
+
+# ---------------------------------------------------------------------- the README's figures
+README = Path(__file__).resolve().parents[1] / "README.md"
+#: A README example line whose comment starts with the value it returns: code  # 'text' | True | False
+CLAIM = re.compile(r"^(?P<indent>\s*)(?P<code>\S.*?)\s+#\s*(?P<literal>'[^']*'|True|False)(?![\w'])")
+
+
+def _python_blocks(title: str) -> list[str]:
+    text = README.read_text()
+    start = text.index(f"\n{title}\n")
+    end = text.find("\n## ", start + 1)
+    return re.findall(r"```python\n(.*?)```", text[start:end if end > 0 else None], re.S)
+
+
+@pytest.mark.parametrize("title", ["## The world (`envs.World`)", "## Fast collision checking (`envs.collision.fast`)"])
+def test_the_readmes_example_outputs_are_what_the_code_returns(title):
+    """Each example line commented with a value (a sentence, True, False) returns that value."""
+    claims: list[tuple[str, object, object]] = []
+    blocks = _python_blocks(title)
+    assert blocks, f"no python example under {title}"
+    for block in blocks:
+        lines = [f"{m['indent']}_claim({m['code']!r}, {m['code']}, {m['literal']})" if (m := CLAIM.match(line)) else line
+                 for line in block.splitlines()]
+        exec(compile("\n".join(lines), str(README), "exec"),
+             {"_claim": lambda code, got, said: claims.append((code, got, said))})
+    assert len(claims) >= 2
+    for code, got, said in claims:
+        assert got == said, f"README, {title}: {code} returns {got!r}, the README says {said!r}"
+
+
+def test_the_readmes_wrist_gap_is_the_exact_one(robot):
+    """The robot section's "link 4 and flange keep X mm apart over the whole +-115 deg of axis 5": the
+    exact (coal) distance of the two shapes, smallest over a sweep of q5 (q4 and q6 do not change it)."""
+    stated = float(re.search(r"its shapes keep ([0-9.]+) mm apart", README.read_text())[1])
+    closest = min(
+        coal_distance(solids[6][1], solids[8][1])
+        for solids in (robot_solids(robot, np.array([0, 0, 0, 0, q5, 0])) for q5 in np.linspace(robot.lower[4], robot.upper[4], 461))
+    )
+    assert (solids := robot_solids(robot, Q0))[6][1].name == "link_4" and solids[8][1].name == "link_6"
+    assert stated == pytest.approx(closest * 1000, abs=0.005)

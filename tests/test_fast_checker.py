@@ -11,7 +11,7 @@ import pytest
 
 import envs
 import scenes
-from envs.collision.agreement import MISS_DEPTH, compare, near_boundary
+from envs.collision.agreement import MESH_SWEEP, MISS_DEPTH, compare, near_boundary
 from envs.collision.fast import FastChecker
 from planners import plan
 from planners.motion_validator import LAST_VALID_PLANNERS, EdgeValidator
@@ -41,29 +41,30 @@ def test_make_checker_builds_the_fast_backend_and_it_follows_the_protocol(robot)
 
 
 def test_agreement_with_pybullet_over_standard_and_random_scenes(robot):
-    """Both directions on uniform configurations and on configurations bisected to PyBullet's collision
-    boundary: no fast-valid configuration where PyBullet penetrates deeper than 1 mm, false alarms
-    (fast invalid, PyBullet valid) under 1% of PyBullet's valid configurations on uniform samples."""
+    """Both directions on uniform configurations and on configurations bisected to each backend's
+    collision boundary. The two contracts differ only where they say: PyBullet alone calls valid
+    where its 1 mm margin rounds an edge (the exact overlap then stays under the rounding's geometric
+    limit, 1.15 mm), and alone invalid within its 1 mm mesh sweep (or grazing, under 0.01 mm); the fast
+    backend never calls valid where PyBullet penetrates deeper than that sweep. On uniform samples they
+    differ on under 1% of the configurations."""
     rng = np.random.default_rng(7)
     cells = [scenes.load(n) for n in scenes.names()] + [scenes.random_scene(f, 3) for f in scenes.families()]
-    uniform_alarms = uniform_valid = 0
+    differ = total = 0
     for scene in cells:
         Q = rng.uniform(robot.lower, robot.upper, size=(1500, robot.dof))
-        result = compare(robot, scene, Q)
-        assert result.deep_misses == 0, (scene.name, result.miss_depths)
-        assert max(result.miss_depths, default=0.0) <= MISS_DEPTH
-        assert result.both_valid + result.both_invalid + result.misses + result.false_alarms == len(Q)
-        uniform_alarms += result.false_alarms
-        uniform_valid += result.both_valid + result.false_alarms
-        with envs.World(robot, scene) as world:
-            B = near_boundary(world, rng, 40)
-        near = compare(robot, scene, B)
-        assert near.deep_misses == 0, (scene.name, near.miss_depths)
-        # Next to the boundary the fast backend may only be more careful, and then by under 1 mm.
-        assert max(near.false_alarm_depths, default=0.0) < 1e-3
-    share = uniform_alarms / uniform_valid
-    print(f"false alarms on uniform configurations: {uniform_alarms} of {uniform_valid} valid ({share:.4%})")
-    assert share < 0.01
+        with envs.World(robot, scene) as world, FastChecker(robot, scene) as fast:
+            B = np.concatenate([near_boundary(world, rng, 20), near_boundary(fast, rng, 20)])
+        uniform = compare(robot, scene, Q)
+        for result in (uniform, compare(robot, scene, B)):
+            assert result.deep_misses == 0, (scene.name, result.bullet_alarm_depths)
+            assert result.both_valid + result.both_invalid + result.bullet_misses + result.bullet_alarms == result.configs
+            assert max(result.bullet_miss_depths, default=0.0) < 1.15e-3 + MISS_DEPTH - MESH_SWEEP
+            for depth, kind in zip(result.bullet_alarm_depths, result.bullet_alarm_kinds):
+                assert depth <= (MISS_DEPTH if kind == "mesh" else 1e-5), (scene.name, kind, depth)
+        differ += uniform.bullet_misses + uniform.bullet_alarms
+        total += uniform.configs
+    print(f"the backends differ on {differ} of {total} uniform configurations ({differ / total:.4%})")
+    assert differ / total < 0.01
 
 
 def test_depth_and_pair_of_a_collision_match_pybullet(robot, make_fast):
@@ -200,9 +201,36 @@ def test_clearance_is_a_lower_bound_close_to_pybullets(robot, make_fast, rng):
         bullet = np.array([world.clearance(q, max_distance=0.5) for q in Q])
     ours = np.array([fast.clearance(q, max_distance=0.5) for q in Q])
     assert np.all(ours <= bullet + 1e-6)  # a lower bound of PyBullet's distance...
-    assert np.all(ours >= bullet - 2e-3)  # ...within its polygonal cylinders' 1 mm margin
+    assert np.all(ours >= bullet - 2e-3)  # ...within 2 mm (PyBullet's rounded edges lengthen its distances)
     q = np.radians([0, 60, -10, 0, 0, 0])
     assert fast.clearance(q) < 0
+
+
+@pytest.mark.parametrize("backend", ["bullet", "fast"])
+def test_a_refused_scene_leaves_the_scene_it_had(robot, rng, backend):
+    """Before, World kept the refused scene: its name, and the block in the base made home invalid."""
+    block = SceneObject(name="block", type="box", size=(0.2, 0.2, 0.2), position=(0.0, 0.0, 0.1))
+    with envs.make_checker(robot, "table", backend=backend) as checker:
+        Q = rng.uniform(robot.lower, robot.upper, size=(400, robot.dof))
+        before = checker.is_valid_batch(Q)
+        hit = next(q for q in Q if (checker.why_invalid(q) or "").startswith("collision: "))
+        reason = checker.why_invalid(hit)  # a link in one of the table's objects
+        with pytest.raises(ValueError, match="object 'block' intersects the robot's base"):
+            checker.set_scene(Scene("bad", (scenes.floor(), block)))
+        assert checker.scene.name == "table"
+        assert checker.is_valid(HOME)
+        assert checker.why_invalid(hit) == reason
+        assert np.array_equal(checker.is_valid_batch(Q), before)
+
+
+@pytest.mark.parametrize("backend", ["bullet", "fast"])
+@pytest.mark.parametrize("bad", [-1.0, 0.0, float("nan"), float("inf"), "1"])
+def test_clearance_refuses_a_max_distance_that_is_not_a_positive_number(robot, backend, bad):
+    """Before, ``clearance(q, max_distance=-1)`` returned -1.0, which reads as 1 m of penetration."""
+    with envs.make_checker(robot, "table", backend=backend) as checker:
+        with pytest.raises(ValueError, match="max_distance must be a positive number of metres"):
+            checker.clearance(HOME, max_distance=bad)
+        assert 0.0 < checker.clearance(HOME, max_distance=0.5) <= 0.5
 
 
 def test_an_object_in_the_base_is_refused_with_pybullets_sentence(robot):
