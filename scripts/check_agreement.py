@@ -53,7 +53,8 @@ def main() -> int:
               f"shapes) {result.bullet_misses}, PyBullet alone invalid (its alarms) {result.bullet_alarms} "
               f"({100 * result.differ_share:.3f}% differ); fast valid where PyBullet is deeper than "
               f"{MISS_DEPTH * 1000:g} mm: {result.deep_misses}")
-        for which, label in (("misses", "PyBullet's misses by exact depth"), ("alarms", "PyBullet's alarms by its depth")):
+        for which, label in (("misses", "PyBullet's misses by exact depth"),
+                             ("alarms", "PyBullet's alarms by its depth")):
             print("  " + label + ": " + ", ".join(f"{k} {v}" for k, v in result.histogram(which) if v)
                   + "; by object: " + (", ".join(f"{k} {v}" for k, v in result.kinds(which).items()) or "-"))
     write_json(args.out, {"machine": machine_info(), "uniform": uniform.to_json(), "boundary": boundary.to_json()})

@@ -11,8 +11,9 @@ against link_6's rim, link_4's capsule or a box flange, placed with ``envs.colli
 so that the plane through the two touching points separates them: the exact signed distance is the
 gap (checked with coal). The fast backend flips there to 0.01 mm; PyBullet, whose boxes and cylinders
 have edges rounded by Bullet's 1 mm margin and whose meshes are swept 1 mm outward, flips up to
-1.15 mm inside at edges and 1 mm outside at meshes (closed forms below; exact between two boxes). Before, the fast backend
-imitated PyBullet's rounding (a box corner on the flange's rim was valid 0.94 mm deep)."""
+1.15 mm inside at edges and 1 mm outside at meshes (closed forms below; exact between two boxes).
+Before, the fast backend imitated PyBullet's rounding (a box corner on the flange's rim was valid
+0.94 mm deep)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ import envs.robot
 from envs import Robot, World
 from envs.collision.exact import coal_distance, robot_solids, scene_solids, support_distance
 from envs.collision.fast import FastChecker
-from envs.collision.search import Obstacle, flip_gap, rotation_taking, support_point
+from envs.collision.search import Obstacle, flip_gap, rotation_taking, search_probes, search_self, support_point
 from scenes import Scene, SceneObject, quaternion_from_rpy
 
 # The IRB140 at q = 0 (envs/robot/data/irb140.toml, base frame): link_6 is a cylinder of radius 0.032 m
@@ -282,8 +283,8 @@ def test_the_readmes_example_outputs_are_what_the_code_returns(title):
     blocks = _python_blocks(title)
     assert blocks, f"no python example under {title}"
     for block in blocks:
-        lines = [f"{m['indent']}_claim({m['code']!r}, {m['code']}, {m['literal']})" if (m := CLAIM.match(line)) else line
-                 for line in block.splitlines()]
+        lines = [f"{m['indent']}_claim({m['code']!r}, {m['code']}, {m['literal']})"
+                 if (m := CLAIM.match(line)) else line for line in block.splitlines()]
         exec(compile("\n".join(lines), str(README), "exec"),
              {"_claim": lambda code, got, said: claims.append((code, got, said))})
     assert len(claims) >= 2
@@ -295,9 +296,22 @@ def test_the_readmes_wrist_gap_is_the_exact_one(robot):
     """The robot section's "link 4 and flange keep X mm apart over the whole +-115 deg of axis 5": the
     exact (coal) distance of the two shapes, smallest over a sweep of q5 (q4 and q6 do not change it)."""
     stated = float(re.search(r"its shapes keep ([0-9.]+) mm apart", README.read_text())[1])
-    closest = min(
-        coal_distance(solids[6][1], solids[8][1])
-        for solids in (robot_solids(robot, np.array([0, 0, 0, 0, q5, 0])) for q5 in np.linspace(robot.lower[4], robot.upper[4], 461))
-    )
+    sweep = np.linspace(robot.lower[4], robot.upper[4], 461)
+    closest = min(coal_distance(solids[6][1], solids[8][1])
+                  for solids in (robot_solids(robot, np.array([0, 0, 0, 0, q5, 0])) for q5 in sweep))
     assert (solids := robot_solids(robot, Q0))[6][1].name == "link_4" and solids[8][1].name == "link_6"
     assert stated == pytest.approx(closest * 1000, abs=0.005)
+
+
+def test_a_small_adversarial_search_finds_no_overlap_the_fast_backend_accepts(robot):
+    """``scripts/search_contract.py`` in small: random obstacles against rims, sides and capsules and
+    random self-collision segments, judged by coal and the support bound: the fast backend accepts no
+    overlap of the exact shapes beyond 0.01 mm, and flips no deeper."""
+    rng = np.random.default_rng(3)
+    with World(robot) as world, FastChecker(robot) as fast:
+        checkers = {"fast": fast, "pybullet": world}
+        findings = search_probes(robot, checkers, 6, rng) + search_self(robot, checkers, 2, rng)
+    assert len(findings) >= 8
+    assert max(f.verdicts["fast"].depth for f in findings if "fast" in f.verdicts) <= 1e-5
+    flips = [f.flips["fast"] for f in findings if f.flips.get("fast") is not None]
+    assert flips and min(flips) >= -1e-5

@@ -57,7 +57,8 @@ def test_agreement_with_pybullet_over_standard_and_random_scenes(robot):
         uniform = compare(robot, scene, Q)
         for result in (uniform, compare(robot, scene, B)):
             assert result.deep_misses == 0, (scene.name, result.bullet_alarm_depths)
-            assert result.both_valid + result.both_invalid + result.bullet_misses + result.bullet_alarms == result.configs
+            counted = result.both_valid + result.both_invalid + result.bullet_misses + result.bullet_alarms
+            assert counted == result.configs
             assert max(result.bullet_miss_depths, default=0.0) < 1.15e-3 + MISS_DEPTH - MESH_SWEEP
             for depth, kind in zip(result.bullet_alarm_depths, result.bullet_alarm_kinds):
                 assert depth <= (MISS_DEPTH if kind == "mesh" else 1e-5), (scene.name, kind, depth)

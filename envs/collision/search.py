@@ -253,8 +253,8 @@ def combinations(robot: Robot) -> list[tuple[int, str, str, str]]:
 
 def search_probes(robot: Robot, checkers: dict, count: int, rng: np.random.Generator,
                   tries: int = 30) -> list[Finding]:
-    """``count`` probes cycling through ``combinations(robot)`` (each cycle in a random order), at q = 0 or a random configuration
-    that every checker (name -> World or FastChecker; their scenes are replaced) calls valid in the
+    """``count`` probes cycling through ``combinations(robot)`` (each cycle in a random order), at
+    q = 0 or a random configuration that every checker (name -> World or FastChecker; their scenes are replaced) calls valid in the
     empty cell, each flipped on every checker and judged exactly. A probe whose ends do not bracket a
     flip on every checker (the obstacle meets another link first, or reaches the base) is drawn again,
     up to ``tries`` times."""

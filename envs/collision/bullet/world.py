@@ -301,7 +301,8 @@ class World:
         not counted. ``max_distance`` (m) must be a positive number (ValueError otherwise)."""
         self._require_open()
         q = self._as_q(q)
-        if not (isinstance(max_distance, (int, float, np.floating)) and math.isfinite(max_distance) and max_distance > 0):
+        if not (isinstance(max_distance, (int, float, np.floating)) and math.isfinite(max_distance)
+                and max_distance > 0):
             raise ValueError(f"max_distance must be a positive number of metres, got {max_distance!r}")
         best = float(max_distance)
         cid = self._cid

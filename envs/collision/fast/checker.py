@@ -196,7 +196,8 @@ class FastChecker:
         "self-collision", link, object or link, signed distance in m, negative = penetration, below
         ``margin``) per pair of shapes, the deepest first. The depth is exact (to 1e-7 m) where a
         capsule's or sphere's axis stays outside the other solid, else the smallest overlap of the two
-        solids' projections on 4,000 directions (a close upper bound)."""
+        solids' projections on 4,000 directions refined by a local search (an upper bound within well
+        under 1e-6 m, ``geometry.penetration_estimate``)."""
         q = as_configuration(q, self._n)
         if kernels.check_one(q, *self._args) == kernels.VALID:
             return []
@@ -232,7 +233,8 @@ class FastChecker:
         (capsule and sphere radii; -1e-9 m for two boxes, cylinders or hulls), not the depth.
         ``max_distance`` (m) must be a positive number (ValueError otherwise), as in World."""
         q = as_configuration(q, self._n)
-        if not (isinstance(max_distance, (int, float, np.floating)) and math.isfinite(max_distance) and max_distance > 0):
+        if not (isinstance(max_distance, (int, float, np.floating)) and math.isfinite(max_distance)
+                and max_distance > 0):
             raise ValueError(f"max_distance must be a positive number of metres, got {max_distance!r}")
         rg, sg = self._rg, self._sg
         return float(kernels.clearance(q, rg.dh, rg.link, rg.kind, rg.radius, rg.local, rg.dims, rg.bound,
