@@ -41,6 +41,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("survey-placements", "survey_placements", "valid problems of a MotionBenchMaker family per robot placement"),
     ("render-problem-sets", "render_problem_sets", "pictures of the MotionBenchMaker families with the robot"),
     ("check-agreement", "check_agreement", "agreement of the fast collision backend with PyBullet"),
+    ("search-contract", "search_contract", "adversarial search of both backends' contact contracts at edges and corners"),
     ("bench-world", "bench_world", "collision-checking speed of both backends (make bench)"),
     ("bench-retime", "bench_retime", "retiming speed and quality beside toppra"),
     ("bench-env", "bench_env", "speed and memory of the Gymnasium reach env"),
