@@ -29,6 +29,8 @@ A scene file::
 Lengths are converted to metres on load and must be finite and at most ``MAX_LENGTH`` (1 km) in
 magnitude; a malformed file raises ``SceneFileError`` naming the file and the object or key (and, for a
 mesh, the mesh file and its line or vertex), before anything is returned (nothing is half-loaded).
+A file with no keys at all (zero bytes, blanks or comments only: a truncated file, most likely) is
+refused too; a cell with no objects on purpose says so with a ``name`` and no ``[[object]]``.
 MoveIt PlanningScene YAML files load too (``scenes.moveit``); ``scenes.save`` writes either format.
 """
 
@@ -81,6 +83,10 @@ def load(name_or_path: str | os.PathLike) -> Scene:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise SceneFileError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise SceneFileError(f"{path}: not a scene file (not UTF-8 text)") from None
+    if not data:  # zero bytes, blanks or comments only: a truncated file, not a deliberately empty cell
+        raise SceneFileError(f"{path}: empty scene file (no name and no [[object]] tables)")
     return parse(data, str(path))
 
 

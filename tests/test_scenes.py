@@ -109,6 +109,27 @@ def test_malformed_scene_file_names_file_and_key(tmp_path, body, message):
     assert "bad.toml" in str(info.value) or "missing.raw" in str(info.value)
 
 
+@pytest.mark.parametrize("body", [b"", b"\n  \n", b"# a comment, nothing else\n"])
+def test_an_empty_scene_file_is_refused_not_planned_in_as_an_empty_cell(tmp_path, body):
+    # hostile report S4: a zero-byte file loaded as a scene of 0 objects and plan.py found "Exact solution"
+    path = tmp_path / "e.txt"
+    path.write_bytes(body)
+    with pytest.raises(SceneFileError, match="empty scene file") as info:
+        scenes.load(str(path))
+    assert str(path) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_binary_scene_file_is_named_and_a_named_cell_without_objects_loads(tmp_path):
+    binary = tmp_path / "b.toml"
+    binary.write_bytes(b"\x80\x99\x00binary")
+    with pytest.raises(SceneFileError, match="not UTF-8 text") as info:
+        scenes.load(str(binary))
+    assert str(binary) in str(info.value)
+    bare = tmp_path / "bare.toml"
+    bare.write_text('name = "bare"\n')
+    assert scenes.load(str(bare)).objects == ()
+
+
 def test_missing_scene_and_unknown_name():
     with pytest.raises(SceneFileError, match="does not exist"):
         scenes.load("/nonexistent/cell.toml")
