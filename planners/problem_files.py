@@ -4,7 +4,8 @@ Layout::
 
     DIR/manifest.json        format, family, the config files (paths and SHA-256), robot, placement,
                              seed, problems asked for, written, skipped (by reason), the fraction with a
-                             valid IK start and goal, and "hash": SHA-256 over the problem files
+                             valid IK start and goal, and "hash": SHA-256 over the problem files and
+                             every other manifest field (so an edited family or placement is caught too)
     DIR/problem_0007.yaml    family, index, seed, robot, tag ("ready->Front"), start and goal (rad),
                              goal_query / start_query (tag, object, target pose 4x4 of the end-effector
                              frame in the robot base frame, tolerances), world_offset (4x4), and the
@@ -28,7 +29,8 @@ from scenes import moveit
 from planners.problem_sets import Problem, ProblemSpec
 from cellio import atomic_path, read_manifest
 
-FORMAT = "cellplan-problem-set/1"
+#: /2: the hash covers the manifest fields too (a /1 set must be made again).
+FORMAT = "cellplan-problem-set/2"
 
 
 class ProblemSetError(ValueError):
@@ -37,6 +39,14 @@ class ProblemSetError(ValueError):
 
 def _sha256(path: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _manifest_fields(digest, manifest: dict) -> str:
+    """The hex SHA-256 of ``digest`` (the problem files so far) updated with every manifest field
+    but "hash", as canonical JSON (sorted keys): what a manifest's "hash" holds."""
+    fields = {k: v for k, v in manifest.items() if k != "hash"}
+    digest.update(b"manifest\0" + json.dumps(fields, sort_keys=True, separators=(",", ":")).encode())
+    return digest.hexdigest()
 
 
 def _query_record(query: dict | None) -> dict | None:
@@ -82,8 +92,9 @@ def write_problem_set(out: str | os.PathLike, problems: list[Problem], skipped: 
                       "yaw_deg": float(np.degrees(spec.placement.yaw)), "text": spec.placement.text()},
         "start": spec.start, "asked": asked, "written": len(problems), "skipped": dict(sorted(skipped.items())),
         "valid_fraction": len(problems) / asked if asked else 0.0,
-        "problems": [f"problem_{p.index:04d}.yaml" for p in problems], "hash": digest.hexdigest(),
+        "problems": [f"problem_{p.index:04d}.yaml" for p in problems],
     }
+    manifest["hash"] = _manifest_fields(digest, manifest)
     with atomic_path(out / "manifest.json") as tmp, open(tmp, "w") as fh:
         json.dump(manifest, fh, indent=2)
     return manifest
@@ -142,8 +153,9 @@ def load_problem_set(folder: str | os.PathLike, limit: int | None = None) -> Pro
         digest.update(name.encode())
         digest.update(text.encode())
         texts.append((file, text))
-    if digest.hexdigest() != manifest["hash"]:
-        raise ProblemSetError(f"{folder}: problem files do not match the manifest's hash (changed or corrupt)")
+    if _manifest_fields(digest, manifest) != manifest.get("hash"):
+        raise ProblemSetError(f"{folder}: problem files or manifest fields do not match the manifest's hash "
+                              "(changed or corrupt)")
     problems = []
     for file, text in texts[:limit]:
         record = yaml.safe_load(text)

@@ -125,6 +125,24 @@ def test_problem_sets_are_deterministic_and_round_trip(tmp_path, robot, world):
         load_problem_set(tmp_path / "s0")
 
 
+@pytest.mark.parametrize("field, value", [("family", "nonsense"), ("seed", 12), ("placement", {"x": 9.0}),
+                                          ("skipped", {"edited": 1})])
+def test_an_edited_manifest_field_is_caught_by_the_hash(tmp_path, robot, world, field, value):
+    # hostile report S7: "family" edited to "nonsense" was accepted and reported as that family
+    spec = ProblemSpec.for_family("table_under_pick")
+    problems, skipped = generate(spec, robot, world, 2, seed=11)
+    write_problem_set(tmp_path / "s", problems, skipped, spec, 11, 2, robot.name)
+    assert load_problem_set(tmp_path / "s").family == "table_under_pick"
+    path = tmp_path / "s" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    path.write_text(json.dumps({**manifest, field: value}))
+    with pytest.raises(ProblemSetError, match=r"manifest fields do not match the manifest's hash"):
+        load_problem_set(tmp_path / "s")
+    path.write_text(json.dumps({**manifest, "format": "cellplan-problem-set/1"}))  # made before fields were hashed
+    with pytest.raises(ProblemSetError, match=r"format 'cellplan-problem-set/1', expected 'cellplan-problem-set/2'"):
+        load_problem_set(tmp_path / "s")
+
+
 def test_malformed_query_file_names_file_and_entry(tmp_path):
     path = tmp_path / "q.yaml"
     path.write_text("goal_queries:\n  - objects: [Can1]\n    tag: Front\n    offset: {position: [0, 0], orientation: [0, 0, 0, 1]}\n")
