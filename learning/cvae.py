@@ -231,27 +231,46 @@ class LearnedSampler:
             raise SamplerFileError(f"{path}: not a readable model file ({type(exc).__name__})") from None
         if not isinstance(payload, dict) or payload.get("format") != FORMAT:
             raise SamplerFileError(f"{path}: not a cellplan sampler (format {FORMAT!r} expected)")
-        saved = payload["robot"]
-        if saved["name"] != robot.name or not (
-            np.allclose(saved["lower"], robot.lower) and np.allclose(saved["upper"], robot.upper)
-        ):
-            raise SamplerFileError(f"{path}: trained for robot {saved['name']!r}, not {robot.name!r}")
-        encoding = payload["encoding"]
-        if encoding.get("kind") != ENCODING:
-            raise SamplerFileError(f"{path}: scene encoding {encoding.get('kind')!r}, expected {ENCODING!r}")
-        grid = GridSpec(tuple(encoding["lower"]), tuple(encoding["upper"]), tuple(int(v) for v in encoding["shape"]))
-        names = tuple(str(n) for n in encoding.get("object_names", ()))
-        model = CVAE(robot.dof, grid.size + POSE_FEATURES * len(names), CVAEConfig(**payload["model"]))
         try:
-            model.load_state_dict(payload["state_dict"])
-        except RuntimeError:
-            raise SamplerFileError(f"{path}: weights do not match the model's encoding ({grid.size} cells)") from None
+            model, grid, names = _rebuild(payload, robot, path)
+        except SamplerFileError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:  # a field missing or of the wrong kind
+            raise SamplerFileError(f"{path}: not a cellplan sampler ({type(exc).__name__}: {exc})") from None
         model.eval()
         trained_on = payload.get("trained_on") or {}
         sampler = cls(model, robot, grid, payload.get("dataset_hash", ""), tuple(payload.get("train_scene_seeds", (0, 0))),
                       family=trained_on.get("family"), queries=trained_on.get("queries"), object_names=names)
         sampler.sample(1, robot.home, robot.home, np.zeros(sampler.features, np.float32))  # warm-up: torch's first call is slow
         return sampler
+
+
+def _rebuild(payload: dict, robot: Robot, path: Path) -> tuple["CVAE", GridSpec, tuple[str, ...]]:
+    """The network of a sampler file's ``payload`` (weights loaded, checked finite), its grid and
+    object names; ``SamplerFileError`` when it was made for another robot or encoding."""
+    saved = payload["robot"]
+    if saved["name"] != robot.name:
+        raise SamplerFileError(f"{path}: trained for robot {saved['name']!r}, not {robot.name!r}")
+    if not (np.allclose(saved["lower"], robot.lower) and np.allclose(saved["upper"], robot.upper)):
+        raise SamplerFileError(f"{path}: trained for {robot.name!r} with other joint limits (lower "
+                               f"{np.round(saved['lower'], 4).tolist()}, upper {np.round(saved['upper'], 4).tolist()} rad)")
+    encoding = payload["encoding"]
+    if encoding.get("kind") != ENCODING:
+        raise SamplerFileError(f"{path}: scene encoding {encoding.get('kind')!r}, expected {ENCODING!r}")
+    grid = GridSpec(tuple(encoding["lower"]), tuple(encoding["upper"]), tuple(int(v) for v in encoding["shape"]))
+    names = tuple(str(n) for n in encoding.get("object_names", ()))
+    model = CVAE(robot.dof, grid.size + POSE_FEATURES * len(names), CVAEConfig(**payload["model"]))
+    weights = payload["state_dict"]
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError:
+        raise SamplerFileError(f"{path}: weights do not match the model's encoding ({grid.size} grid cells, "
+                               f"{len(names)} object poses)") from None
+    bad = [name for name, value in weights.items() if not bool(torch.isfinite(value).all())]
+    if bad:
+        raise SamplerFileError(f"{path}: non-finite (NaN or infinite) weights in {', '.join(bad[:3])}"
+                               f"{' and more' if len(bad) > 3 else ''}")
+    return model, grid, names
 
 
 class MixedSampler:

@@ -4,13 +4,15 @@ Layout of a dataset folder::
 
     dataset.json            what was asked (family, seed, problem count, planner and its budget,
                             grid, robot), the scene-seed range of the training split, and, once
-                            complete, the SHA-256 of the problem files ("hash")
+                            complete, the SHA-256 of the problem files ("hash") and of each one
+                            ("files": {name: SHA-256})
     problems/p000123.npz    one problem: scene_seed (int), start, goal (6,) rad, found (bool: a blocked
                             query exists in the scene), solved, exact (bool), path (N, 6) rad (the
                             simplified, interpolated solution; (0, 6) when unsolved), planning_time
                             (s), checks (int), occupancy (grid cells, uint8 0/1)
 
-Generation is resumable (problem files that exist are kept; each is written atomically) and runs in
+Generation is resumable (problem files that exist are kept; each is written atomically; a kept file
+must still match the hash the manifest recorded for it, or nothing is resumed) and runs in
 worker processes on one machine, or on a Ray cluster (``ray_address``): workers return arrays and the
 driver writes the files, so cluster nodes need no shared disk.
 """
@@ -22,6 +24,7 @@ import hashlib
 import json
 import os
 import time
+import zipfile
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -149,19 +152,22 @@ def make_dataset(
 ) -> Path:
     """Generate (or resume) the dataset in folder ``out``. ``workers`` processes on this machine
     (default: the number of cores), or the Ray cluster at ``ray_address`` ("local" starts a local
-    Ray). Returns the folder. Raises ``DatasetError`` when ``out`` holds a dataset of other settings."""
+    Ray). Returns the folder. Raises ``DatasetError`` when ``out`` holds a dataset of other settings, or
+    a problem file whose arrays no longer match the hash recorded for it (``_check_recorded``)."""
     out = Path(out)
     manifest_path = out / "dataset.json"
     wanted = {"format": FORMAT, "config": asdict(config), "train_scene_seeds": list(config.train_seeds)}
-    if manifest_path.exists():
-        have = _read_manifest(out)
+    have = _read_manifest(out) if manifest_path.exists() else {}
+    if have:
         if {k: have.get(k) for k in wanted} != wanted:
             raise DatasetError(f"{out}: holds a dataset made with other settings ({settings_differ(have, wanted)}); "
                                "use another folder or the same settings")
+        _check_recorded(out, have)  # resuming must not re-bless edited problem files with a fresh hash
     started = time.perf_counter()
     with ray_session(ray_address) as ray:  # connected before anything is written
         (out / "problems").mkdir(parents=True, exist_ok=True)
-        _atomic_json(manifest_path, {**wanted, "complete": False})
+        recorded = {"files": have["files"]} if "files" in have else {}
+        _atomic_json(manifest_path, {**wanted, "complete": False, **recorded})
         todo = [i for i in range(config.problems) if not (out / "problems" / f"p{i:06d}.npz").exists()]
         chunks = [todo[k : k + chunk] for k in range(0, len(todo), chunk)]
         bar = tqdm(total=config.problems, initial=config.problems - len(todo), desc=f"dataset {config.family}",
@@ -171,11 +177,11 @@ def make_dataset(
                 _atomic_save(out / "problems" / f"p{record['index']:06d}.npz", record)
             bar.update(len(records))
         bar.close()
-    digest = dataset_hash(out)
+    digest, files = _digests(out)
     solved = sum(1 for r in iter_problems(out) if r["solved"])
     _atomic_json(manifest_path, {
         **wanted, "complete": True, "hash": digest, "solved": solved,
-        "seconds": time.perf_counter() - started,
+        "seconds": time.perf_counter() - started, "files": files,
     })
     return out
 
@@ -325,7 +331,7 @@ def iter_problems(folder: str | os.PathLike) -> Iterable[dict]:
         try:
             with np.load(path) as data:
                 yield {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise DatasetError(f"{path}: corrupt problem file ({exc})") from None
 
 
@@ -333,18 +339,43 @@ def dataset_hash(folder: str | os.PathLike) -> str:
     """SHA-256 over the problem files' arrays (names, dtypes, shapes and bytes), in index order. Wall
     clock (``planning_time``) and zip timestamps do not count, so regenerating a problem with the
     same seeds gives the same hash."""
-    digest = hashlib.sha256()
+    return _digests(folder)[0]
+
+
+def _digests(folder: str | os.PathLike) -> tuple[str, dict[str, str]]:
+    """(``dataset_hash``, {problem file name: SHA-256 of its arrays alone}) in one pass."""
+    digest, files = hashlib.sha256(), {}
     for path in sorted((Path(folder) / "problems").glob("p*.npz")):
         digest.update(path.name.encode())
+        one = hashlib.sha256()
         try:
             with np.load(path) as data:
                 for key in sorted(k for k in data.files if k != "planning_time"):
                     value = np.ascontiguousarray(data[key])
-                    digest.update(f"{key}:{value.dtype.str}:{value.shape}".encode())
-                    digest.update(value.tobytes())
-        except (OSError, ValueError) as exc:
+                    for part in (f"{key}:{value.dtype.str}:{value.shape}".encode(), value.tobytes()):
+                        digest.update(part)
+                        one.update(part)
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
             raise DatasetError(f"{path}: corrupt problem file ({exc})") from None
-    return digest.hexdigest()
+        files[path.name] = one.hexdigest()
+    return digest.hexdigest(), files
+
+
+def _check_recorded(folder: Path, manifest: dict) -> None:
+    """Before resuming: ``DatasetError`` naming the first problem file whose arrays no longer match the
+    hash the manifest recorded for it ("files", written when the dataset was completed; a file missing
+    is fine, it is made again). A complete manifest without "files" (older datasets) must match its
+    "hash" as a whole. Files written after the last completion are not recorded and not checked."""
+    if "files" not in manifest:
+        if manifest.get("complete") and dataset_hash(folder) != manifest.get("hash"):
+            raise DatasetError(f"{folder}: problem files do not match the manifest's hash (changed, missing or "
+                               "corrupt)")
+        return
+    recorded = manifest["files"]
+    for name, sha in _digests(folder)[1].items():
+        if name in recorded and recorded[name] != sha:
+            raise DatasetError(f"{folder / 'problems' / name}: does not match the hash the manifest recorded "
+                               "for it (changed or corrupt); remove it to make it again")
 
 
 @dataclass(frozen=True)

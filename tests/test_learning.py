@@ -100,6 +100,40 @@ def test_dataset_resumes_and_refuses_other_settings(tiny_dataset):
         make_dataset(tiny_dataset, DatasetConfig(family="shelf", problems=6), workers=1, progress=False)
 
 
+def test_an_edited_dataset_is_not_rehashed_by_resuming(tiny_dataset, tmp_path):
+    # hostile report S3: make_dataset "resumed" an edited complete dataset, re-hashed it and the
+    # manifest then blessed the tampered paths for train_sampler.py --dataset
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    before = (copy / "dataset.json").read_text()
+    victim = next(p for p in sorted((copy / "problems").glob("p*.npz")) if len(np.load(p)["path"]))
+    with np.load(victim) as data:
+        arrays = {k: data[k] for k in data.files}
+    np.savez(victim, **{**arrays, "path": arrays["path"] + 0.5})
+    config = DatasetConfig(family="pillars", problems=6, seed=0, time_limit=1.0)
+    with pytest.raises(DatasetError, match=r"p0000\d\d.npz: does not match the hash the manifest recorded"):
+        make_dataset(copy, config, workers=1, progress=False)
+    assert (copy / "dataset.json").read_text() == before
+    with pytest.raises(DatasetError, match="do not match the manifest's hash"):
+        load_dataset(copy)
+    (copy / "problems" / victim.name).unlink()  # removed, it is made again
+    make_dataset(copy, config, workers=1, progress=False)
+    assert load_dataset(copy).hash == dataset_hash(tiny_dataset)
+
+
+def test_a_truncated_problem_file_is_named(tiny_dataset, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    victim = copy / "problems" / "p000001.npz"
+    victim.write_bytes(victim.read_bytes()[:200])  # hostile report C9: zipfile.BadZipFile traceback
+    with pytest.raises(DatasetError, match=r"p000001.npz: corrupt problem file"):
+        load_dataset(copy)
+
+
 def test_corrupt_dataset_is_refused(tiny_dataset, tmp_path):
     import shutil
 
@@ -166,6 +200,43 @@ def test_model_file_round_trip_and_bad_files(trained, tmp_path, robot):
     coarse.save(other)
     with pytest.raises(SamplerFileError, match="weights do not match the model's encoding"):
         LearnedSampler.load(other, robot)
+
+
+def _small_sampler_file(path, robot):
+    """An untrained sampler on a coarse grid, saved: what LearnedSampler.load reads (no dataset)."""
+    from learning.cvae import CVAE, CVAEConfig
+
+    grid = GridSpec(shape=(4, 4, 3))
+    model = CVAE(robot.dof, grid.size, CVAEConfig(hidden=16, scene_code=8))
+    LearnedSampler(model, robot, grid, "0" * 64).save(path)
+    return torch.load(path, weights_only=True)
+
+
+class _Shell:
+    def __reduce__(self):
+        import os
+
+        return (os.system, ("touch PWNED_BY_SAMPLER",))
+
+
+def test_a_sampler_file_with_nan_or_missing_weights_or_a_pickle_is_refused(tmp_path, robot, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "ok.pt"
+    payload = _small_sampler_file(path, robot)
+    assert LearnedSampler.load(path, robot).model.config.hidden == 16
+    nan = tmp_path / "nan.pt"  # hostile report S5: loaded, and sample() gave NaN rows only
+    torch.save({**payload, "state_dict": {k: v * float("nan") for k, v in payload["state_dict"].items()}}, nan)
+    with pytest.raises(SamplerFileError, match=r"nan.pt: non-finite \(NaN or infinite\) weights in scene.0.weight"):
+        LearnedSampler.load(nan, robot)
+    missing = tmp_path / "missing.pt"  # hostile report C8: KeyError 'state_dict' traceback
+    torch.save({k: v for k, v in payload.items() if k != "state_dict"}, missing)
+    with pytest.raises(SamplerFileError, match=r"missing.pt: not a cellplan sampler \(KeyError: 'state_dict'\)"):
+        LearnedSampler.load(missing, robot)
+    evil = tmp_path / "evil.pt"  # a pickle is refused by weights_only=True, and nothing runs
+    torch.save({**payload, "trained_on": _Shell()}, evil)
+    with pytest.raises(SamplerFileError, match="not a readable model file"):
+        LearnedSampler.load(evil, robot)
+    assert not (tmp_path / "PWNED_BY_SAMPLER").exists()
 
 
 @pytest.mark.slow
