@@ -69,7 +69,9 @@ class Rollout:
 class Policy:
     """A trained SB3 policy with the env settings it was trained with (``config.json`` beside the
     ``.zip``, as ``learning.training`` writes it; without one, a PPO or SAC model with the env's
-    defaults)."""
+    defaults). The policy is rebuilt from that description and the file's weights without unpickling
+    anything of the file (``learning.policy_files``): a model file cannot run code. ``model`` is SB3's
+    policy object (``predict``, ``observation_space``)."""
 
     def __init__(self, path: str | os.PathLike, robot: Robot):
         path = Path(path)
@@ -77,10 +79,16 @@ class Policy:
             raise PolicyFileError(f"{path}: policy file does not exist")
         if not zipfile.is_zipfile(path):
             raise PolicyFileError(f"{path}: not a stable-baselines3 model (.zip) file")
-        from learning.training import algorithm_class, read_config
+        from learning.policy_files import ModelFileError, build_policy, read_archive
+        from learning.training import (
+            algorithm_class, check_model_config, load_normalizer, model_spaces, read_config, trained_normalized,
+        )
 
         try:
             config = read_config(path.parent)
+            if config:
+                check_model_config(config, path.parent / "config.json")
+            policy_kwargs, state = read_archive(path)
         except ValueError as exc:
             raise PolicyFileError(str(exc)) from None
         kwargs = dict(config.get("env_kwargs", {}))
@@ -91,33 +99,34 @@ class Policy:
             raise PolicyFileError(f"{path.parent / 'config.json'}: env goal {self.goal_kind!r} is not one of "
                                   f"{', '.join(GOAL_KINDS)}")
         self.robot, self.path = robot, path
-        known = ("PPO", "SAC", "TQC")
-        algos = [algorithm_class(config["algo"])] if config.get("algo") in known else [algorithm_class("ppo"), algorithm_class("sac")]
-        her = bool(config.get("her"))
+        if config:  # the env trained on, rebuilt from its config, gives the spaces
+            candidates = [(config["algo"].upper(), lambda: model_spaces(config))]
+        else:  # the env's defaults, flat or goal-conditioned
+            candidates = [(algo, lambda flat=flat: self._spaces(flat)) for algo, flat in
+                          (("PPO", True), ("SAC", True), ("SAC", False))]
         self.model = None
         why: list[str] = []
-        for algo in algos:
+        for algo, spaces_of in candidates:
             try:
-                if her:  # a HER replay buffer needs the env to load
-                    with self._env(flat=False, scene="benchmark") as env:
-                        self.model = algo.load(str(path), env=env, device="cpu")
-                else:
-                    self.model = algo.load(str(path), device="cpu")
+                self.model = build_policy(algorithm_class(algo), policy_kwargs, state, *spaces_of())
                 break
-            except Exception as exc:  # the other algorithm, or a broken archive: say which and why
-                why.append(f"as {algo.__name__}: {type(exc).__name__}: {' '.join(str(exc).split())[:200]}")
+            except ModelFileError as exc:
+                why.append(f"as {algo}: {exc}")
         if self.model is None:
-            raise PolicyFileError(f"{path}: cannot be read as a {' or '.join(a.__name__ for a in algos)} model ("
-                                  + "; ".join(why) + ")")
+            names = " or ".join(dict.fromkeys(algo for algo, _ in candidates))
+            raise PolicyFileError(f"{path}: cannot be read as a {names} model ({'; '.join(why)})")
         from gymnasium import spaces
 
-        from learning.training import load_normalizer
-
         try:
-            self.normalize = load_normalizer(path)
+            self.normalize = load_normalizer(path, required=trained_normalized(config))
         except ValueError as exc:
             raise PolicyFileError(str(exc)) from None
         self.flat = not isinstance(self.model.observation_space, spaces.Dict)
+
+    def _spaces(self, flat: bool):
+        """(observation, action space) of the reach env with its defaults (flat or Dict)."""
+        with self._env(flat, scene="benchmark") as env:
+            return env.observation_space, env.action_space
 
     def _env(self, flat: bool, scene):
         from envs.gym.reach_env import ArmReachEnv, ArmReachFlatEnv

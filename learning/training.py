@@ -316,17 +316,50 @@ def normalizer_file(model_name: str) -> str:
     return "normalization.json" if stem == "model" else f"{stem.removesuffix('_model')}_normalization.json"
 
 
-def load_normalizer(model_path: str | os.PathLike):
+def load_normalizer(model_path: str | os.PathLike, required: bool = False):
     """``normalize(obs)`` for the model file at ``model_path``: its saved statistics, or the identity
-    when it was trained without normalisation."""
+    when it was trained without normalisation. ``required`` (the model's config says it was trained
+    with normalisation): a missing file is a ``ValueError`` naming it, not a silent identity."""
     path = Path(model_path).parent / normalizer_file(Path(model_path).name)
-    return ObservationNormalizer.load(path).normalize if path.is_file() else identity
+    if path.is_file():
+        return ObservationNormalizer.load(path).normalize
+    if required:
+        raise ValueError(f"{path}: missing; {Path(model_path).name} was trained with observation normalisation "
+                         "(config.json) and acts wrongly without its statistics")
+    return identity
+
+
+def trained_normalized(config: dict) -> bool:
+    """Whether ``config`` (``read_config``) says the model was trained with normalised observations."""
+    return bool((config.get("settings") or {}).get("normalize", False))
+
+
+def check_model_config(config: dict, path: Path) -> None:
+    """``ValueError`` naming ``path`` unless ``config`` says which algorithm and env (what a model is
+    rebuilt from)."""
+    missing = [k for k in ("algo", "env_id", "env_kwargs", "max_episode_steps") if k not in config]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)} (not a config.json of train_policy.py?)")
+    if not isinstance(config["algo"], str) or config["algo"].lower() not in ALGORITHMS:
+        raise ValueError(f"{path}: algo {config['algo']!r} is not one of {', '.join(a.upper() for a in ALGORITHMS)}")
+
+
+def model_spaces(config: dict):
+    """(observation space, action space) of the env ``config`` was trained on, rebuilt from it."""
+    env = make_env(config["env_id"], config["env_kwargs"], config["max_episode_steps"])
+    try:
+        return env.observation_space, env.action_space
+    finally:
+        env.close()
 
 
 def load_model(folder: str | os.PathLike, which: str = "best"):
-    """(model, config, normalize) of a training folder: ``best_model.zip`` (or ``model.zip`` when
-    there is none, or ``which="last"``) and the ``normalize(obs)`` it was trained with. A HER model
-    loads with a fresh env (its replay buffer needs one)."""
+    """(policy, config, normalize) of a training folder: the SB3 policy of ``best_model.zip`` (or
+    ``model.zip`` when there is none, or ``which="last"``), rebuilt from ``config.json`` without
+    unpickling anything of the model file (``learning.policy_files``), and the ``normalize(obs)`` it
+    was trained with. ``ValueError`` naming the file for anything unreadable."""
+    from learning.policy_files import ModelFileError, build_policy, read_archive
+
     folder = Path(folder)
     config = read_config(folder)
     path = folder / "best_model.zip"
@@ -336,12 +369,15 @@ def load_model(folder: str | os.PathLike, which: str = "best"):
         raise FileNotFoundError(f"{folder}: no model.zip or best_model.zip (not a training folder?)")
     if not config:
         raise ValueError(f"{folder}: no config.json beside the model (it says which algorithm and env)")
-    cls = algorithm_class(config["algo"])
-    normalize = load_normalizer(path)
-    if config.get("her"):
-        env = make_env(config["env_id"], config["env_kwargs"], config["max_episode_steps"])
-        return cls.load(str(path), env=env, device="cpu"), config, normalize
-    return cls.load(str(path), device="cpu"), config, normalize
+    check_model_config(config, folder / "config.json")
+    normalize = load_normalizer(path, required=trained_normalized(config))
+    kwargs, state = read_archive(path)
+    observation_space, action_space = model_spaces(config)
+    try:
+        policy = build_policy(algorithm_class(config["algo"]), kwargs, state, observation_space, action_space)
+    except ModelFileError as exc:
+        raise ModelFileError(f"{path}: {exc} (config.json says {config['algo']} on {config['env_id']})") from None
+    return policy, config, normalize
 
 
 def evaluate_folder(folder: str | os.PathLike, episodes: int, seed: int = EVAL_SEED, env_id: str | None = None,

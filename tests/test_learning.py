@@ -394,7 +394,16 @@ def test_a_zip_that_is_no_model_says_why_it_failed_to_load(robot, tmp_path):
     with pytest.raises(PolicyFileError) as info:
         Policy(fake, robot)
     message = str(info.value)
-    assert message.startswith(f"{fake}: cannot be read as a PPO or SAC model (as PPO: ")
+    assert message == f"{fake}: not a stable-baselines3 model (no 'data' entry)"
+    with zipfile.ZipFile(fake, "w") as zf:  # SB3's entries, but weights of no PPO or SAC policy
+        zf.writestr("data", json.dumps({"policy_kwargs": {"net_arch": [8]}}))
+        buffer = __import__("io").BytesIO()
+        torch.save({"layer.weight": torch.zeros(2, 2)}, buffer)
+        zf.writestr("policy.pth", buffer.getvalue())
+    with pytest.raises(PolicyFileError) as info:
+        Policy(fake, robot)
+    message = str(info.value)
+    assert message.startswith(f"{fake}: cannot be read as a PPO or SAC model (as PPO: its weights do not fit ")
     assert "; as SAC: " in message and "\n" not in message
 
 
