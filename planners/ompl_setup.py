@@ -32,6 +32,7 @@ import ompl.geometric as og
 import ompl.util as ou
 
 from planners.errors import PlannerParamError, UnknownPlanner
+from planners.interrupt import stop_on_interrupt
 from planners.motion_validator import LAST_VALID_PLANNERS, EdgeValidator
 
 if TYPE_CHECKING:
@@ -338,11 +339,13 @@ def solve(setup: Setup, name: str, time_limit: float, start, goals) -> Solution:
     whenever the straight segment start -> goal is valid; that segment, checked with OMPL's motion
     validator, is then the exact solution (the error message is silenced unless OMPL logs info)."""
     ss = setup.ss
-    if name == "AORRTC" and ou.getLogLevel() != ou.LOG_INFO:
-        with ompl_log_level(ou.LOG_NONE):
-            status = ss.solve(ob.timedPlannerTerminationCondition(time_limit))
-    else:
-        status = ss.solve(ob.timedPlannerTerminationCondition(time_limit))
+    ptc = ob.timedPlannerTerminationCondition(time_limit)
+    with stop_on_interrupt(ptc):  # Ctrl-C ends the solve through ptc, then raises (PRM aborted otherwise)
+        if name == "AORRTC" and ou.getLogLevel() != ou.LOG_INFO:
+            with ompl_log_level(ou.LOG_NONE):
+                status = ss.solve(ptc)
+        else:
+            status = ss.solve(ptc)
     if status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION and ss.haveExactSolutionPath():
         return Solution(status.asString(), ss.getSolutionPath())
     if name == "AORRTC" and status.getStatus() == ob.PlannerStatus.INVALID_GOAL:
