@@ -44,7 +44,7 @@ def main() -> int:
                         help="grid points, every path state among them (default: automatic, from the path)")
     parser.add_argument("--method", choices=["auto", "fast", "socp"], default="auto",
                         help="solver: auto = fast (reachability) for gamma 0, else socp")
-    parser.add_argument("--payload", type=float, default=0.0, help="payload mass, kg, 0.10 m past the flange")
+    parser.add_argument("--payload", type=float, default=0.0, help="payload mass, kg, 0.08 m past the flange (ABB's load diagram)")
     parser.add_argument("--no-torque", action="store_true", help="velocity and acceleration limits only")
     parser.add_argument("--dt", type=float, default=1e-3, help="sampling period of the CSV, s")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr")

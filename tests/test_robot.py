@@ -147,20 +147,23 @@ def test_a_new_dh_robot_is_a_new_file(tmp_path):
     assert "<robot name=\"longarm\">" in arm.urdf()
 
 
-def test_payload_adds_its_gravity_torque():
+@pytest.mark.parametrize("q_deg", [[0, 90, -90, 0, 0, 0], [0, 0, 0, 0, 0, 0]])
+def test_payload_adds_its_gravity_torque(q_deg):
     from envs import World
 
     robot = Robot.load()
     loaded = robot.with_payload(6.0)
     assert robot.with_payload(0.0) is robot
-    q = np.radians([0, 90, -90, 0, 0, 0])  # upper arm forward, forearm up: flange 0.36 + ... ahead of J2
+    # [0, 90, -90, ...]: upper arm forward, flange 0.875 m ahead, 0.352 m up; home: 0.515 m ahead, 0.712 m up
+    q = np.radians(q_deg)
     zeros = np.zeros(6)
     with World(robot) as bare, World(loaded) as heavy:
         extra = heavy.inverse_dynamics(q, zeros, zeros) - bare.inverse_dynamics(q, zeros, zeros)
-    # The 6 kg point 0.10 m past the flange: its horizontal lever arm about joint 2 is the flange's x
-    # offset from the shoulder (tool axis points up here, so the offset adds no lever arm).
+    # The 6 kg point 0.08 m past the flange (ABB's load diagram; it was 0.10 m, beyond it, while the
+    # README's payload table used 0.08 m): its horizontal lever arm about joint 2 is its x offset from
+    # the shoulder (the tool axis points forward, +x, in both poses: the offset adds 0.08 m to it).
     pose = robot.fk(q)
-    point = pose[:3, 3] + 0.10 * pose[:3, 2]
+    point = pose[:3, 3] + 0.08 * pose[:3, 2]
     lever = point[0] - 0.070
     assert abs(extra[1]) == pytest.approx(6.0 * 9.81 * lever, rel=1e-3)
     with pytest.raises(ValueError, match="payload mass"):

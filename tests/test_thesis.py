@@ -96,6 +96,21 @@ def test_torque_binds_only_with_the_payload_on_the_stretched_lift(robot):
     assert max(loaded["peak_torque_over_limit"]) <= 1.01
 
 
+def test_retime_py_payload_is_the_payload_tables(tmp_path):
+    # hostile report (c) 9: retime.py --payload put the load 0.10 m past the flange where the README's
+    # table (binding_limits, 0.08 m) did: the lift took 1.068 s against the table's 0.985 s
+    lift = np.linspace(LIFT[0], LIFT[1], 20)
+    path = tmp_path / "lift.csv"
+    path.write_text("q1,q2,q3,q4,q5,q6\n" + "".join(",".join(repr(float(v)) for v in q) + "\n" for q in lift))
+    run = subprocess.run([sys.executable, str(ROOT / "scripts" / "retime.py"), str(path), "--scene", "benchmark",
+                          "--payload", "6", "--out", str(tmp_path / "t.csv"), "--quiet"],
+                         capture_output=True, text=True, timeout=300, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert run.returncode == 0, run.stderr
+    table = binding_limits(Robot.load(), lift, "benchmark", payload=6.0)
+    assert f"duration {table['duration_s']:.3f} s" in run.stdout
+    assert trajopt.load_csv(tmp_path / "t.csv").t[-1] == pytest.approx(table["duration_s"], abs=2e-3)
+
+
 @pytest.mark.slow
 def test_demo_thesis_mode_writes_figures_and_summary(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(ROOT))

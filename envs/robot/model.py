@@ -215,10 +215,11 @@ class Robot:
             raise ValueError(f"joint vector contains NaN or infinity: {arr}")
         return arr
 
-    def with_payload(self, mass: float, offset: tuple[float, float, float] = (0.0, 0.0, 0.10)) -> "Robot":
+    def with_payload(self, mass: float, offset: tuple[float, float, float] = (0.0, 0.0, 0.08)) -> "Robot":
         """A copy of this robot carrying a point mass ``mass`` (kg) at ``offset`` (m) in the flange
-        frame (default 0.10 m out along the tool axis), merged into the last link's inertial with the
-        parallel-axis theorem. ``mass = 0`` returns the robot unchanged."""
+        frame (default 0.08 m out along the tool axis: the farthest ABB's load diagram allows the
+        IRB 140's 6 kg, ``planners.thesis.PAYLOAD_OFFSET``), merged into the last link's inertial with
+        the parallel-axis theorem. ``mass = 0`` returns the robot unchanged."""
         if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass >= 0):
             raise ValueError(f"payload mass must be a non-negative number of kg, got {mass!r}")
         if mass == 0:
