@@ -108,7 +108,11 @@ class Policy:
         why: list[str] = []
         for algo, spaces_of in candidates:
             try:
-                self.model = build_policy(algorithm_class(algo), policy_kwargs, state, *spaces_of())
+                observation_space, action_space = spaces_of()
+            except ValueError as exc:  # TrainingError: the config's env cannot be built here
+                raise PolicyFileError(f"{path.parent / 'config.json'}: its env cannot be built ({exc})") from None
+            try:
+                self.model = build_policy(algorithm_class(algo), policy_kwargs, state, observation_space, action_space)
                 break
             except ModelFileError as exc:
                 why.append(f"as {algo}: {exc}")
