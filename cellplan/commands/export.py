@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--csv", help="write the checked trajectory in the same CSV format")
     parser.add_argument("--robot", default="irb140", help="robot name or .toml file whose limits apply")
     parser.add_argument("--payload", type=float, default=0.0,
-                        help="payload mass, kg, 0.10 m past the flange, as given to retime.py (for the torque check)")
+                        help="payload mass, kg, 0.08 m past the flange, as given to retime (for the torque check)")
     parser.add_argument("--tolerance-deg", type=float, default=0.05,
                         help="largest joint-space deviation of the exported samples' interpolation, deg")
     parser.add_argument("--limit-tolerance", type=float, default=0.01,
