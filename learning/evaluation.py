@@ -158,7 +158,7 @@ def make_evaluation_callback(eval_env, out: Path, every: int, episodes: int, see
         def evaluate(self) -> None:
             stats = normalizer() if normalizer is not None else None
             result = evaluate(model_predictor(self.model, stats and stats.normalize), eval_env, episodes, seed)
-            radius = eval_env.unwrapped.goal_radius
+            radius = eval_env.unwrapped.task.goal_radius
             row = {"steps": self.num_timesteps, **result.as_dict(), "goal_radius": radius,
                    "seconds": round(time.perf_counter() - self.started, 2)}
             self.rows.append(row)

@@ -179,7 +179,7 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     if is_dict and not settings.her:
         probe.close()
         raise TrainingError(f"{settings.env_id} has Dict observations: train it with --her (SAC, TQC), or use a Flat id")
-    reward = probe.unwrapped.reward_mode
+    reward = probe.unwrapped.task.reward_mode
     eval_env = probe
 
     import torch

@@ -108,7 +108,7 @@ def bench_reset_memory(resets: int, warmup: int = 200) -> dict:
     families = scenes.families()
     env = envs.ArmReachEnv(scene="random", family=families[0])
     for i in range(warmup):
-        env.family = families[i % len(families)]
+        env.cells.family = families[i % len(families)]
         env.reset(seed=i)
     base = rss_mb()
     start = time.perf_counter()
@@ -117,7 +117,7 @@ def bench_reset_memory(resets: int, warmup: int = 200) -> dict:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a fallback warning is not what is measured here
         for i in range(resets):
-            env.family = families[i % len(families)]
+            env.cells.family = families[i % len(families)]
             env.reset(seed=warmup + i)
     elapsed = time.perf_counter() - start
     growth = rss_mb() - base

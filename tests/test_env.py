@@ -167,14 +167,14 @@ def test_start_and_goal_are_valid_far_apart_and_blocked_as_asked(make_env):
         _, info = env.reset(seed=seed)
         world = env.unwrapped.world
         assert world.is_valid(info["start"]) and world.is_valid(info["goal"])
-        assert np.linalg.norm(info["goal"] - info["start"]) >= env.min_goal_distance
+        assert np.linalg.norm(info["goal"] - info["start"]) >= env.task.min_goal_distance
         assert info["blocked"] and info["fallback"] == ""
         assert not world.motion_valid(info["start"], info["goal"], 0.01)
     free = make_env(blocked_fraction=0.0)
     for seed in range(3):
         _, info = free.reset(seed=seed)
         assert not info["blocked"]
-        assert free.world.motion_valid(info["start"], info["goal"], free.blocked_resolution)
+        assert free.world.motion_valid(info["start"], info["goal"], free.task.blocked_resolution)
 
 
 def test_drawing_falls_back_clearly_when_no_blocked_pair_exists(make_env):
@@ -236,7 +236,7 @@ def test_a_step_into_an_obstacle_is_refused_and_penalised(make_env):
     before, reward, info = refused
     np.testing.assert_array_equal(env.configuration, before)  # the arm stays
     assert info["collision"] and not terminated
-    assert reward == pytest.approx(-env.collision_penalty)
+    assert reward == pytest.approx(-env.task.collision_penalty)
     assert env.world.is_valid(env.configuration)
     ending = make_env(scene=_pillar_scene(), max_step=0.2, on_collision="terminate")
     ending.reset(seed=0, options={"start": start, "goal": goal})
@@ -262,15 +262,15 @@ def test_kinematic_step_moves_by_the_scaled_action_and_reaches_the_goal(make_env
     env.reset(seed=0, options={"start": start, "goal": goal})
     action = np.array([0.5, -0.25, 0, 0, 1, 0], np.float32)
     obs, reward, *_ = env.step(action)
-    np.testing.assert_allclose(env.configuration, start + action * env.max_step, rtol=1e-6)
+    np.testing.assert_allclose(env.configuration, start + action * env.actions.max_step, rtol=1e-6)
     np.testing.assert_array_equal(obs["observation"][6:12], action)
-    assert env.max_step == pytest.approx(env.robot.max_velocity * env.dt)
+    assert env.actions.max_step == pytest.approx(env.robot.max_velocity * env.dt)
     for _ in range(50):  # a proportional controller reaches it
-        step = np.clip((goal - env.configuration) / env.max_step, -1, 1).astype(np.float32)
+        step = np.clip((goal - env.configuration) / env.actions.max_step, -1, 1).astype(np.float32)
         obs, reward, terminated, truncated, info = env.step(step)
         if terminated:
             break
-    assert terminated and info["is_success"] and info["distance"] < env.goal_tolerance
+    assert terminated and info["is_success"] and info["distance"] < env.task.goal_tolerance
     assert reward > 1.0 - 1e-9  # progress plus the success bonus
 
 
@@ -368,7 +368,7 @@ def test_compute_reward_relabels_goals_as_her_does(make_env):
     prev = np.stack([i["previous_achieved_goal"] for i in infos])
     progress = env.task.distance(prev, ag)
     refused = np.array([i["refused"] for i in infos], dtype=float)
-    np.testing.assert_allclose(rewards, progress - env.collision_penalty * refused + env.success_bonus)
+    np.testing.assert_allclose(rewards, progress - env.task.collision_penalty * refused + env.task.success_bonus)
     sparse = make_env(scene="benchmark", reward="sparse")
     np.testing.assert_array_equal(sparse.compute_reward(ag, ag, [{}] * len(ag)), np.zeros(len(ag)))
     with pytest.raises(ValueError, match="copy_info_dict=True"):

@@ -98,8 +98,8 @@ def test_the_env_draws_random_scenes_clear_of_its_robot_and_v0_keeps_its_boxes()
     env = ArmReachEnv(scene="random", family="shelf")
     v0 = gym.make("cellplan/IRB140Reach-v0", scene="random", family="shelf")
     try:
-        assert env.keep_out == env.robot.keep_out_boxes()
-        assert v0.unwrapped.keep_out == scenes.KEEP_OUT
+        assert env.cells.keep_out == env.robot.keep_out_boxes()
+        assert v0.unwrapped.cells.keep_out == scenes.KEEP_OUT
         env.reset(seed=4)
         v0.reset(seed=4)
         seed = env.world.scene.metadata["seed"]
@@ -135,9 +135,9 @@ class ProtocolOnly:
 
 
 def test_the_env_runs_on_a_checker_that_offers_only_the_protocol(monkeypatch):
-    import envs.gym.arm_env as arm_env
+    import envs.gym.reach_env as reach_env
 
-    monkeypatch.setattr(arm_env, "make_checker", lambda robot, scene, backend, **kw: ProtocolOnly(robot, scene, **kw))
+    monkeypatch.setattr(reach_env, "make_checker", lambda robot, scene, backend, **kw: ProtocolOnly(robot, scene, **kw))
     env = ArmReachEnv(scene="random", family="conveyor", blocked_fraction=1.0, render_mode="rgb_array",
                       render_size=(64, 48))
     try:

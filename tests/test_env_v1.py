@@ -103,7 +103,7 @@ def test_v1_defaults_goals_near_the_start_and_reward_terms(make_env):
     env = make_env(V1_ID)
     u = env.unwrapped
     assert env.spec.max_episode_steps == 50 and env.action_space.shape == (3,)
-    assert u.goal_tolerance == 0.05 and u.limits == "clip" and u.reward_mode == "sparse"
+    assert u.task.goal_tolerance == 0.05 and u.limits == "clip" and u.task.reward_mode == "sparse"
     distances = []
     for seed in range(30):
         _, info = env.reset(seed=seed)

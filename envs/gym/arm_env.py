@@ -1,7 +1,9 @@
-"""The arm env machinery: a thin ``gymnasium.Env`` that composes a collision checker
-(``envs.CollisionChecker``), a task (``envs.gym.tasks``), an action mapping (``envs.gym.actions``) and an
-observation encoder (``envs.gym.observation``). The documented classes are in ``envs.gym.reach_env``
-(``ArmReachEnv``: spaces, reward, start state, episode end, version history).
+"""The composed arm env (panda-gym's ``RobotTaskEnv(robot, task)`` pattern): ``ArmEnv(checker, task,
+encoder, actions, cells=...)`` receives a built collision checker (``envs.CollisionChecker``), a task
+(``envs.gym.tasks.Task``), an observation encoder (``envs.gym.observation``) and an action mapping
+(``envs.gym.actions``) and runs episodes with them; ``ArmGoalEnv`` adds HER's ``compute_reward``. The
+reach envs that ``gym.make`` builds from keywords are in ``envs.gym.reach_env`` (spaces, reward, start
+state, episode end, version history).
 """
 
 from __future__ import annotations
@@ -12,133 +14,113 @@ import gymnasium as gym
 import numpy as np
 
 import scenes
-from envs.gym.actions import ACTIONS, CartesianAction, JointAction
-from envs.gym.arguments import choice, integer, number
-from envs.collision.factory import make_checker
 from envs.collision.protocol import CollisionChecker
+from envs.gym.actions import CartesianAction, JointAction
+from envs.gym.arguments import choice, number
+from envs.gym.cells import FixedCell, SceneSource
 from envs.gym.observation import ObservationEncoder
-from envs.robot import Robot
-from envs.gym.tasks.reach import ReachTask
-from scenes import Scene
+from envs.gym.tasks.protocol import CurriculumTask, Task
 
 #: PyBullet's default simulation time step (s), used in dynamic mode.
 SIM_DT = 1.0 / 240.0
 
 ON_COLLISION = ("refuse", "terminate")
 LIMITS = ("refuse", "clip")
+RENDER_MODES = ("rgb_array", "human")
+
+
+def check_rules(on_collision: str = "refuse", limits: str = "refuse", dt: float = 0.05,
+                step_resolution: float | None = None, render_mode: str | None = None,
+                render_size=(320, 240)) -> None:
+    """The env's own argument checks, one sentence each (factories call it before building anything)."""
+    choice("on_collision", on_collision, ON_COLLISION)
+    choice("limits", limits, LIMITS)
+    number("dt", dt, lo=0.0, lo_open=True)
+    if step_resolution is not None:
+        number("step_resolution", step_resolution, lo=0.0, lo_open=True)
+    if render_mode is not None:
+        choice("render_mode", render_mode, RENDER_MODES)
+    if not (isinstance(render_size, (tuple, list)) and len(render_size) == 2
+            and all(isinstance(v, int) and v > 0 for v in render_size)):
+        raise ValueError(f"render_size must be (width, height) in pixels, got {render_size!r}")
 
 
 class ArmEnv(gym.Env):
-    """The env machinery shared by ``ArmReachEnv`` (Dict observations) and ``ArmReachFlatEnv`` (Box):
-    scenes, actions, the world, the task and the encoder. ``task_class`` builds the task."""
+    """An arm env composed of parts it is given (see ``envs.gym.reach_env.ArmReachEnv`` for the
+    documented reach envs built from keywords).
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
-    flat = False
-    task_class = ReachTask
+    ``checker``: the collision checker (``env.world``; its ``robot`` is the env's), in
+    ``cells.first``; ``task``: a ``Task``; ``encoder``: an ``ObservationEncoder`` for that task's goals and
+    the action's size (flat: one ``Box``, else a ``Dict``); ``actions``: a ``JointAction`` or
+    ``CartesianAction`` (``dim``, ``max_step`` (n,) rad, ``target(q, a)``); ``cells``: where each
+    episode's scene comes from (default: the checker's scene, fixed). ``dt`` (s): the control period;
+    ``dynamic``: drive the joints with the checker's motors (``start_motors`` / ``drive``, PyBullet's
+    World) instead of setting them; ``limits``: "refuse" or "clip" a target beyond a joint limit;
+    ``on_collision``: "refuse" the step (the arm stays) or also "terminate" the episode;
+    ``step_resolution`` (rad): check the step's segment at this resolution (None: its end only);
+    ``terminate_on_success``; ``render_mode``, ``render_size`` (width, height px), ``camera``.
+    The env closes the checker when it is closed."""
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 20}
 
     def __init__(
         self,
-        scene: str | Scene = "benchmark",
-        family: str = "conveyor",
-        robot: str | Robot = "irb140",
-        goal: str = "joint",
-        reward: str = "dense",
-        on_collision: str = "refuse",
-        blocked_fraction: float = 0.5,
-        min_goal_distance: float | None = None,
-        goal_tolerance: float | None = None,
+        checker: CollisionChecker,
+        task: Task,
+        encoder: ObservationEncoder,
+        actions: JointAction | CartesianAction,
+        *,
+        cells: SceneSource | None = None,
         dt: float = 0.05,
-        max_step: float | None = None,
-        step_resolution: float | None = None,
-        n_obstacles: int = 8,
         dynamic: bool = False,
-        collision_penalty: float = 0.5,
-        success_bonus: float = 1.0,
-        terminate_on_success: bool = True,
-        blocked_resolution: float = 0.1,
-        max_tries: int = 200,
-        margin: float = 0.0,
-        keep_out=None,
-        backend: str = "bullet",
-        action: str = "joint",
-        cartesian_step: float = 0.05,
         limits: str = "refuse",
-        goal_radius: float | None = None,
-        start: str = "random",
+        on_collision: str = "refuse",
+        step_resolution: float | None = None,
+        terminate_on_success: bool = True,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (320, 240),
         camera=None,
     ):
-        self._check_arguments(reward, on_collision, render_mode, dt, max_tries, n_obstacles, render_size)
-        choice("action", action, ACTIONS)
-        choice("limits", limits, LIMITS)
-        if action == "cartesian" and goal != "position":
-            raise ValueError("action='cartesian' moves the flange: it needs goal='position'")
-        self.robot = robot if isinstance(robot, Robot) else Robot.load(robot)
-        self.task = self.task_class(
-            self.robot, goal=goal, reward=reward, blocked_fraction=blocked_fraction,
-            min_goal_distance=min_goal_distance, goal_tolerance=goal_tolerance, collision_penalty=collision_penalty,
-            success_bonus=success_bonus, blocked_resolution=blocked_resolution, max_tries=max_tries,
-            goal_radius=goal_radius, start=start,
-        )
-        self.limits = limits
-        self.on_collision = on_collision
-        self.random_scene = isinstance(scene, str) and scene == "random"
-        if family not in scenes.families():  # refused even when unused, so that a typo never goes unseen
-            raise ValueError(f"unknown scene family {family!r}; families: {', '.join(scenes.families())}")
-        self.family = family
-        self.keep_out = self.robot.keep_out_boxes() if keep_out is None else keep_out
-        self.dt = float(dt)
-        self.dynamic = bool(dynamic)
+        check_rules(on_collision, limits, dt, step_resolution, render_mode, render_size)
+        _check_parts(checker, task, encoder, actions, dynamic)
+        self.world: CollisionChecker = checker
+        self.robot = checker.robot
+        self.task, self.encoder, self.actions = task, encoder, actions
+        self.cells: SceneSource = FixedCell(checker.scene) if cells is None else cells
+        self.limits, self.on_collision = limits, on_collision
+        self.dt, self.dynamic = float(dt), bool(dynamic)
+        self.step_resolution = None if step_resolution is None else float(step_resolution)
         self.terminate_on_success = bool(terminate_on_success)
         self.render_mode = render_mode
         self.render_size = (int(render_size[0]), int(render_size[1]))
         self.camera = camera
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
-        n = self.robot.dof
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (actions.dim,), np.float32)
+        self.observation_space = encoder.observation_space
+        self._substeps = max(1, int(round(self.dt / SIM_DT)))
         self._lower, self._upper = self.robot.lower.astype(float), self.robot.upper.astype(float)
-        self._build_actions(action, max_step, cartesian_step, step_resolution)
-
-        self._n = n
-        self.encoder = ObservationEncoder(self.robot, n_obstacles, self.dynamic, self.flat, self.task.goal_dim,
-                                          self.task.goal_bound, self.actions.dim)
-        self.n_obstacles = self.encoder.n_obstacles
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.actions.dim,), np.float32)
-        self.observation_space = self.encoder.observation_space
-
-        self.world: CollisionChecker = self._build_world(scene, backend, margin)
+        self._n = self.robot.dof
+        task.set_scene(checker.scene)
+        encoder.encode_scene(checker.scene)
 
         self._q = self.robot.home.astype(float)
         self._episode_started = False  # step() before the first reset() is refused
-        self._qd = np.zeros(n)
+        self._qd = np.zeros(self._n)
         self._goal_q = self.robot.home.astype(float)
-        self._desired = np.zeros(self.task.goal_dim, dtype=np.float32)
-        self._prev_action = np.zeros(self.actions.dim, dtype=np.float32)
-        self._achieved = self.task.achieved_goal(self._q)
+        self._desired = np.zeros(task.goal_dim, dtype=np.float32)
+        self._prev_action = np.zeros(actions.dim, dtype=np.float32)
+        self._achieved = task.achieved_goal(self._q)
         self._d = 0.0
         self._episode_refused = self._episode_clipped = 0
         self._renderer = None
 
-    # ------------------------------------------------------------------ what the task holds
-    goal_mode = property(lambda self: self.task.goal_mode, doc="'joint' or 'position' goals.")
-    reward_mode = property(lambda self: self.task.reward_mode, doc="'dense' or 'sparse'.")
-    goal_tolerance = property(lambda self: self.task.goal_tolerance, doc="Success distance (rad or m).")
-    min_goal_distance = property(lambda self: self.task.min_goal_distance, doc="Least start-goal distance.")
-    blocked_fraction = property(lambda self: self.task.blocked_fraction, doc="Share of blocked problems.")
-    blocked_resolution = property(lambda self: self.task.blocked_resolution, doc="Blocked-check step (rad).")
-    collision_penalty = property(lambda self: self.task.collision_penalty, doc="Dense penalty of a refused step.")
-    success_bonus = property(lambda self: self.task.success_bonus, doc="Dense reward of success.")
-    goal_radius = property(lambda self: self.task.goal_radius, doc="Goals within this of the start, or None.")
-
     def set_curriculum(self, goal_radius: float | None = None, blocked_fraction: float | None = None) -> None:
         """Change the task's goal radius and/or blocked share from the next reset on (a curriculum's
-        knob; ``VecEnv.env_method("set_curriculum", ...)`` reaches it in every worker)."""
-        if goal_radius is not None:
-            number("goal_radius", goal_radius, lo=self.task.min_goal_distance, lo_open=True)
-            self.task.goal_radius = float(goal_radius)
-        if blocked_fraction is not None:
-            number("blocked_fraction", blocked_fraction, lo=0.0, hi=1.0)
-            self.task.blocked_fraction = float(blocked_fraction)
+        knob; ``VecEnv.env_method("set_curriculum", ...)`` reaches it in every worker). The task must be
+        a ``CurriculumTask``."""
+        if not isinstance(self.task, CurriculumTask):
+            raise ValueError(f"the env's task ({type(self.task).__name__}) has no curriculum (set_curriculum)")
+        self.task.set_curriculum(goal_radius=goal_radius, blocked_fraction=blocked_fraction)
 
     @property
     def configuration(self) -> np.ndarray:
@@ -157,32 +139,30 @@ class ArmEnv(gym.Env):
         unknown = set(options) - {"start", "goal", "scene"}
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: start, goal, scene")
-        world = self.world
+        world, task = self.world, self.task
         checks0 = world.checks
         if "scene" in options:
             scene = options["scene"]
-            world.set_scene(scenes.load(scene) if isinstance(scene, str) else scene)
-            self._scene_changed()
-        elif self.random_scene:
-            scene_seed = int(self.np_random.integers(0, 2**31 - 1))
-            world.set_scene(scenes.random_scene(self.family, scene_seed, keep_out=self.keep_out))
-            self._scene_changed()
-        elif world.scene is not self._fixed_scene:
-            world.set_scene(self._fixed_scene)
-            self._scene_changed()
-        problem = self.task.draw(world, self.np_random, options.get("start"), options.get("goal"))
+            scene = scenes.load(scene) if isinstance(scene, str) else scene
+        else:
+            scene = self.cells.next(self.np_random, world.scene)
+        if scene is not None:
+            world.set_scene(scene)
+            task.set_scene(scene)
+            self.encoder.encode_scene(scene)
+        problem = task.draw(world, self.np_random, options.get("start"), options.get("goal"))
         start = problem.start
         self._q, self._qd, self._goal_q = start, np.zeros_like(start), problem.goal
         self._prev_action = np.zeros(self.actions.dim, dtype=np.float32)
         self._episode_refused = self._episode_clipped = 0
-        self._desired = self.task.desired_goal(problem.goal)
-        self._achieved = self.task.achieved_goal(start)
+        self._desired = task.desired_goal(problem.goal)
+        self._achieved = task.achieved_goal(start)
         if self.dynamic:
             world.start_motors(start)
         obs = self._observation()
-        distance = self._d = float(self.task.distance(self._achieved[None], self._desired[None])[0])
+        distance = self._d = float(task.distance(self._achieved[None], self._desired[None])[0])
         info = {
-            "is_success": bool(distance < self.task.goal_tolerance),
+            "is_success": bool(distance < task.goal_tolerance),
             "collision": False,
             "refused": False,
             "distance": distance,
@@ -191,7 +171,7 @@ class ArmEnv(gym.Env):
             "clipped": 0,
             "episode_refused": 0,
             "episode_clipped": 0,
-            "reward_terms": {k: 0.0 for k in self.task.reward_terms(distance, distance, False)},
+            "reward_terms": {k: 0.0 for k in task.reward_terms(distance, distance, False)},
             "scene": world.scene.name,
             "start": start.copy(),
             "goal": problem.goal.copy(),
@@ -207,7 +187,7 @@ class ArmEnv(gym.Env):
         if not self._episode_started:
             raise RuntimeError("call reset() before step(): the episode has no start and goal yet")
         a = self._checked_action(action)
-        world = self.world
+        world, task = self.world, self.task
         checks0 = world.checks
         target = self.actions.target(self._q, a)
         clipped = 0
@@ -231,13 +211,13 @@ class ArmEnv(gym.Env):
             self._q = target
         previous, d_prev = self._achieved, self._d
         if not (refused and not self.dynamic):
-            self._achieved = self.task.achieved_goal(self._q)
-            self._d = float(self.task.distance(self._achieved[None], self._desired[None])[0])
+            self._achieved = task.achieved_goal(self._q)
+            self._d = float(task.distance(self._achieved[None], self._desired[None])[0])
         self._prev_action = a.astype(np.float32)
         d = self._d
-        success = d < self.task.goal_tolerance
-        terms = self.task.reward_terms(d_prev, d, refused)
-        reward = float(self.task.reward(d_prev, d, refused))
+        success = d < task.goal_tolerance
+        terms = task.reward_terms(d_prev, d, refused)
+        reward = float(task.reward(d_prev, d, refused))
         self._episode_refused += refused
         self._episode_clipped += clipped > 0
         info = {
@@ -276,60 +256,6 @@ class ArmEnv(gym.Env):
         if getattr(self, "world", None) is not None:
             self.world.close()
 
-    # ------------------------------------------------------------------ building
-    def _check_arguments(self, reward, on_collision, render_mode, dt, max_tries, n_obstacles, render_size) -> None:
-        """The env's own argument checks (the task checks its own), one sentence each."""
-        choice("on_collision", on_collision, ON_COLLISION)
-        if reward == "sparse" and on_collision == "terminate":
-            raise ValueError(
-                "reward='sparse' with on_collision='terminate' rewards crashing (an episode cut short collects "
-                "fewer -1 rewards); use the dense reward or on_collision='refuse'"
-            )
-        if render_mode is not None:
-            choice("render_mode", render_mode, tuple(self.metadata["render_modes"]))
-        number("dt", dt, lo=0.0, lo_open=True)
-        integer("max_tries", max_tries, 1)
-        integer("n_obstacles", n_obstacles, 0)
-        if not (isinstance(render_size, (tuple, list)) and len(render_size) == 2 and all(isinstance(v, int) and v > 0 for v in render_size)):
-            raise ValueError(f"render_size must be (width, height) in pixels, got {render_size!r}")
-
-    def _build_actions(self, action: str, max_step, cartesian_step: float, step_resolution) -> None:
-        """The per-joint step bound (rad), the action mapping and the step's check resolution."""
-        if max_step is None:
-            self.max_step = self.robot.max_velocity * self.dt
-        else:
-            number("max_step", max_step, lo=0.0, lo_open=True)
-            self.max_step = np.full(self.robot.dof, float(max_step))
-        if step_resolution is not None:
-            number("step_resolution", step_resolution, lo=0.0, lo_open=True)
-        self.step_resolution = None if step_resolution is None else float(step_resolution)
-        self._substeps = max(1, int(round(self.dt / SIM_DT)))
-        if action == "cartesian":
-            number("cartesian_step", cartesian_step, lo=0.0, lo_open=True)
-            self.actions: JointAction | CartesianAction = CartesianAction(self.robot, cartesian_step, self.max_step)
-        else:
-            self.actions = JointAction(self.robot, self.max_step)
-        self.action_mode = action
-
-    def _build_world(self, scene, backend: str, margin: float) -> CollisionChecker:
-        """The collision checker, in the fixed scene or the first random one (a new one at every reset)."""
-        if self.random_scene:
-            first = scenes.random_scene(self.family, 0, keep_out=self.keep_out)
-        elif isinstance(scene, str) and scene == "empty":
-            first = Scene("empty", (scenes.floor(),), description="an empty cell: the floor only")
-        else:
-            first = scenes.load(scene) if isinstance(scene, str) else scene
-            if not isinstance(first, Scene):
-                raise ValueError(f"scene must be 'random', a scene name or path, or a Scene; got {scene!r}")
-        world = make_checker(self.robot, first, backend=backend, margin=margin)
-        if self.dynamic and not callable(getattr(world, "drive", None)):
-            world.close()
-            raise ValueError(f"dynamic=True needs a backend that simulates motors ('bullet'); got backend={backend!r}")
-        self._fixed_scene = None if self.random_scene else first
-        self.task.set_scene(first)
-        self.encoder.encode_scene(first)
-        return world
-
     # ------------------------------------------------------------------ helpers
     def _checked_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
@@ -351,10 +277,40 @@ class ArmEnv(gym.Env):
         self._q, self._qd = q, qd
         return True
 
-    def _scene_changed(self) -> None:
-        scene = self.world.scene
-        self.task.set_scene(scene)
-        self.encoder.encode_scene(scene)
-
     def _observation(self):
         return self.encoder.observation(self._q, self._qd, self._prev_action, self._achieved, self._desired)
+
+
+class ArmGoalEnv(ArmEnv):
+    """``ArmEnv`` with goal-conditioned ``Dict`` observations and HER's ``compute_reward`` (the task's
+    one reward function); its encoder must not be flat."""
+
+    def __init__(self, checker: CollisionChecker, task: Task, encoder: ObservationEncoder,
+                 actions: JointAction | CartesianAction, **rules):
+        if encoder.flat:
+            raise ValueError("a goal env needs Dict observations: build its ObservationEncoder with flat=False")
+        super().__init__(checker, task, encoder, actions, **rules)
+
+    def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
+        """The reward of reaching ``achieved_goal`` when ``desired_goal`` was asked, for one step
+        (goals of shape (g,), ``info`` a dict; returns a float) or a batch (goals (B, g); ``info`` a
+        list or array of B dicts, or a dict of arrays; returns (B,) float64); see the task's
+        ``compute_reward`` for the info it reads."""
+        return self.task.compute_reward(achieved_goal, desired_goal, info)
+
+
+def _check_parts(checker, task, encoder: ObservationEncoder, actions, dynamic: bool) -> None:
+    """One sentence for parts that do not fit together."""
+    if not isinstance(task, Task):
+        missing = [m for m in ("goal_dim", "goal_bound", "goal_tolerance", "set_scene", "draw", "achieved_goal",
+                               "desired_goal", "distance", "reward_terms", "reward", "compute_reward")
+                   if not hasattr(task, m)]
+        raise TypeError(f"task must offer the Task protocol; a {type(task).__name__} lacks {', '.join(missing)}")
+    goal_space = encoder.observation_space if encoder.flat else encoder.observation_space["desired_goal"]
+    want = encoder.obs_dim + 2 * task.goal_dim if encoder.flat else task.goal_dim
+    if goal_space.shape[0] != want:
+        raise ValueError(f"the encoder's goal vectors do not fit the task's goal_dim = {task.goal_dim}")
+    if encoder.action_dim != actions.dim:
+        raise ValueError(f"the encoder observes {encoder.action_dim} action values, the action has {actions.dim}")
+    if dynamic and not callable(getattr(checker, "drive", None)):
+        raise ValueError(f"dynamic=True needs a backend that simulates motors ('bullet'); got a {type(checker).__name__}")

@@ -2,16 +2,115 @@
 ``ArmReachFlatEnv`` (one ``Box``, for plain PPO/SAC), registered as ``cellplan/IRB140Reach-v0`` /
 ``-v1`` and the other ids of ``envs.gym.registration`` when ``envs`` is imported. ``IRB140ReachEnv`` and
 ``IRB140ReachFlatEnv`` are the same classes under the names the v0 ids were first registered with.
+
+They are the keyword factory of the composed env (panda-gym's ``PandaReachEnv(RobotTaskEnv)`` pattern):
+``reach_parts(**keywords)`` builds the checker, the ``ReachTask``, the observation encoder, the action
+mapping and the scene source from today's keyword arguments, and the classes hand them to
+``envs.gym.arm_env.ArmGoalEnv`` / ``ArmEnv``. The task's keywords and their defaults live in
+``ReachTask`` alone.
 """
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 
-from envs.gym.arm_env import ArmEnv
+from envs.collision.factory import make_checker
+from envs.gym.actions import ACTIONS, CartesianAction, JointAction
+from envs.gym.arguments import choice, integer, number
+from envs.gym.arm_env import ArmEnv, ArmGoalEnv, check_rules
+from envs.gym.cells import scene_source
+from envs.gym.observation import ObservationEncoder
+from envs.gym.tasks.reach import ReachTask
+from envs.robot import Robot
+from scenes import Scene
+
+#: The keywords ``reach_parts`` hands to ``ReachTask`` (its constructor's, less the robot).
+TASK_KEYWORDS = tuple(name for name in inspect.signature(ReachTask).parameters if name != "robot")
 
 
-class ArmReachEnv(ArmEnv):
+def reach_parts(
+    flat: bool = False,
+    *,
+    scene: str | Scene = "benchmark",
+    family: str = "conveyor",
+    robot: str | Robot = "irb140",
+    backend: str = "bullet",
+    margin: float = 0.0,
+    keep_out=None,
+    action: str = "joint",
+    cartesian_step: float = 0.05,
+    max_step: float | None = None,
+    n_obstacles: int = 8,
+    dt: float = 0.05,
+    dynamic: bool = False,
+    limits: str = "refuse",
+    on_collision: str = "refuse",
+    step_resolution: float | None = None,
+    terminate_on_success: bool = True,
+    render_mode: str | None = None,
+    render_size: tuple[int, int] = (320, 240),
+    camera=None,
+    **task_options,
+) -> dict:
+    """The parts and rules of a reach env from its keyword arguments (documented on ``ArmReachEnv``),
+    as the keyword arguments of ``ArmEnv``: ``checker``, ``task``, ``encoder``, ``actions``, ``cells`` and
+    the step rules. ``task_options`` go to ``ReachTask`` (``TASK_KEYWORDS``); any other name is a
+    ``TypeError`` naming it. Everything is checked before the checker is built."""
+    unknown = sorted(set(task_options) - set(TASK_KEYWORDS))
+    if unknown:
+        raise TypeError(f"unknown reach env argument {unknown[0]!r}; the task takes {', '.join(TASK_KEYWORDS)}")
+    check_rules(on_collision, limits, dt, step_resolution, render_mode, render_size)
+    integer("n_obstacles", n_obstacles, 0)
+    choice("action", action, ACTIONS)
+    robot = robot if isinstance(robot, Robot) else Robot.load(robot)
+    task = ReachTask(robot, **task_options)
+    if action == "cartesian" and task.goal_mode != "position":
+        raise ValueError("action='cartesian' moves the flange: it needs goal='position'")
+    if task.reward_mode == "sparse" and on_collision == "terminate":
+        raise ValueError(
+            "reward='sparse' with on_collision='terminate' rewards crashing (an episode cut short collects "
+            "fewer -1 rewards); use the dense reward or on_collision='refuse'"
+        )
+    actions = _actions(robot, action, dt, max_step, cartesian_step)
+    encoder = ObservationEncoder(robot, n_obstacles, dynamic, flat, task.goal_dim, task.goal_bound, actions.dim)
+    cells = scene_source(scene, family, robot.keep_out_boxes() if keep_out is None else keep_out)
+    checker = make_checker(robot, cells.first, backend=backend, margin=margin)
+    return {
+        "checker": checker, "task": task, "encoder": encoder, "actions": actions, "cells": cells, "dt": dt,
+        "dynamic": dynamic, "limits": limits, "on_collision": on_collision, "step_resolution": step_resolution,
+        "terminate_on_success": terminate_on_success, "render_mode": render_mode, "render_size": render_size,
+        "camera": camera,
+    }
+
+
+def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: float) -> JointAction | CartesianAction:
+    """The action mapping; its per-joint step bound ``max_step`` (rad) defaults to
+    ``robot.max_velocity * dt``, a number gives the same bound for every joint."""
+    if max_step is None:
+        bound = robot.max_velocity * float(dt)
+    else:
+        number("max_step", max_step, lo=0.0, lo_open=True)
+        bound = np.full(robot.dof, float(max_step))
+    if action == "cartesian":
+        number("cartesian_step", cartesian_step, lo=0.0, lo_open=True)
+        return CartesianAction(robot, cartesian_step, bound)
+    return JointAction(robot, bound)
+
+
+def _compose(env: ArmEnv, parent: type, flat: bool, options: dict) -> None:
+    """Build the parts from ``options`` and run ``parent.__init__`` with them (closing the checker when
+    the parts do not fit)."""
+    parts = reach_parts(flat, **options)
+    try:
+        parent.__init__(env, **parts)
+    except BaseException:
+        parts["checker"].close()
+        raise
+
+
+class ArmReachEnv(ArmGoalEnv):
     """Bring a 6-DOF arm (ABB IRB140 by default) from a start to a goal without collision, in a work
     cell that is fixed or drawn anew at every reset.
 
@@ -139,17 +238,19 @@ class ArmReachEnv(ArmEnv):
       200-step episodes; random scenes keep out of ``scenes.KEEP_OUT``.
 
     ## Composition
-    The env composes a collision checker (``envs.CollisionChecker``), a task (``envs.gym.tasks.ReachTask``:
-    problem drawing, success and the one reward function) and an observation encoder
-    (``envs.gym.observation.ObservationEncoder``); ``env.task`` and ``env.encoder`` are those objects.
+    The keywords build the parts (``reach_parts``) that ``envs.gym.arm_env.ArmGoalEnv`` composes: a
+    collision checker (``env.world``, an ``envs.CollisionChecker``), a task (``env.task``, an
+    ``envs.gym.tasks.ReachTask``: problem drawing, success, the one reward function, and the task's
+    settings such as ``env.task.goal_tolerance``), an observation encoder (``env.encoder``), an action
+    mapping (``env.actions``, with ``max_step``) and a scene source (``env.cells``: ``FixedCell`` or
+    ``RandomCells`` with ``family`` and ``keep_out``). Any other ``Task`` composes the same way:
+    ``ArmGoalEnv(checker, task, encoder, actions)``.
     """
 
-    def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | float:
-        """The reward of reaching ``achieved_goal`` when ``desired_goal`` was asked, for one step
-        (goals of shape (g,), ``info`` a dict; returns a float) or a batch (goals (B, g); ``info`` a
-        list or array of B dicts, or a dict of arrays; returns (B,) float64). The dense reward needs
-        ``info["previous_achieved_goal"]`` and ``info["refused"]`` (as ``step`` returns them)."""
-        return self.task.compute_reward(achieved_goal, desired_goal, info)
+    flat = False
+
+    def __init__(self, **options):
+        _compose(self, ArmGoalEnv, False, options)
 
 
 class ArmReachFlatEnv(ArmEnv):
@@ -159,6 +260,9 @@ class ArmReachFlatEnv(ArmEnv):
     state and episode end as ``ArmReachEnv``; no ``compute_reward``."""
 
     flat = True
+
+    def __init__(self, **options):
+        _compose(self, ArmEnv, True, options)
 
 
 #: The names the v0 ids were registered with.

@@ -1,13 +1,15 @@
 """Tasks of the arm envs: what an episode asks (drawing a problem, success, reward), apart from the
 world that checks collisions (``envs.CollisionChecker``) and the observation encoder
-(``envs.gym.observation``). ``envs.gym.arm_env`` composes the three.
+(``envs.gym.observation``). ``envs.gym.arm_env.ArmEnv`` composes the three; ``Task``
+(``envs.gym.tasks.protocol``) states the members a task must have.
 
-Adding a task: a module here with a class offering what ``ReachTask`` offers (``goal_dim``,
-``goal_bound``, ``set_scene``, ``draw``, ``achieved_goal``, ``desired_goal``, ``distance``,
-``reward``, ``compute_reward``), an env class in ``envs.gym.arm_env`` (or a subclass) that builds it,
-and one line in ``envs.gym.registration.ENV_IDS``.
+Adding a task: a module here with a class that satisfies ``Task`` (``CurriculumTask`` if it has a
+curriculum knob), a factory in ``envs.gym`` (like ``envs.gym.reach_env``) that builds it with a checker,
+an encoder and an action mapping and hands them to ``ArmEnv`` / ``ArmGoalEnv``, and one line in
+``envs.gym.registration.ENV_IDS``.
 """
 
-from envs.gym.tasks.reach import GOALS, REWARDS, Problem, ReachTask
+from envs.gym.tasks.protocol import CurriculumTask, Problem, Task
+from envs.gym.tasks.reach import GOALS, REWARDS, ReachTask
 
-__all__ = ["GOALS", "Problem", "REWARDS", "ReachTask"]
+__all__ = ["CurriculumTask", "GOALS", "Problem", "REWARDS", "ReachTask", "Task"]

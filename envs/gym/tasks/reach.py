@@ -7,14 +7,14 @@ achieved and desired goals are, and owns the one reward function that ``step`` a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from envs.gym.arguments import choice, number
 from envs.collision.protocol import CollisionChecker, bisection_order
+from envs.gym.arguments import choice, integer, number
+from envs.gym.tasks.protocol import Problem
 from envs.robot import Robot
 from scenes import Scene
 
@@ -44,19 +44,9 @@ _ACROSS_MIN, _ACROSS_MAX = 0.2, 1.0
 _LEVER = 0.5
 
 
-@dataclass(frozen=True)
-class Problem:
-    """One episode's problem: start and goal (rad, (n,)), whether the straight joint-space segment
-    between them is blocked, and "" or why the wanted kind of segment was not found."""
-
-    start: np.ndarray
-    goal: np.ndarray
-    blocked: bool
-    fallback: str
-
-
 class ReachTask:
-    """Problems, goals, success and reward of the reach task (arguments as ``ArmReachEnv``'s)."""
+    """Problems, goals, success and reward of the reach task (arguments as ``ArmReachEnv``'s; the
+    defaults live here only). A ``envs.gym.tasks.CurriculumTask``."""
 
     def __init__(
         self,
@@ -80,6 +70,7 @@ class ReachTask:
         number("blocked_resolution", blocked_resolution, lo=0.0, lo_open=True)
         number("collision_penalty", collision_penalty, lo=0.0)
         number("success_bonus", success_bonus, lo=0.0)
+        integer("max_tries", max_tries, 1)
         if goal_tolerance is None:
             goal_tolerance = 0.1 if goal == "joint" else 0.02
         number("goal_tolerance", goal_tolerance, lo=0.0, lo_open=True)
@@ -111,6 +102,16 @@ class ReachTask:
         self._frames = [robot.frame_index("wrist"), robot.frame_index("tool0")]
         self._boxes = np.zeros((0, 2, 3))
         self._warned_fallback = False
+
+    def set_curriculum(self, goal_radius: float | None = None, blocked_fraction: float | None = None) -> None:
+        """Change the goal radius and/or the blocked share from the next ``draw`` on (a curriculum's
+        knob); each is checked as the constructor checks it, None leaves it as it is."""
+        if goal_radius is not None:
+            number("goal_radius", goal_radius, lo=self.min_goal_distance, lo_open=True)
+            self.goal_radius = float(goal_radius)
+        if blocked_fraction is not None:
+            number("blocked_fraction", blocked_fraction, lo=0.0, hi=1.0)
+            self.blocked_fraction = float(blocked_fraction)
 
     # ------------------------------------------------------------------ goals and reward
     def set_scene(self, scene: Scene) -> None:
