@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from envs.robot import Robot
+from envs.robot import kernels
 
 ACTIONS = ("joint", "cartesian")
 
@@ -34,20 +35,16 @@ class CartesianAction:
     dim = 3
 
     def __init__(self, robot: Robot, step: float, max_step: np.ndarray, damping: float = 0.02, iterations: int = 2):
-        self.robot, self.step, self.max_step = robot, float(step), max_step
+        self.robot, self.step, self.max_step = robot, float(step), np.ascontiguousarray(max_step, dtype=float)
         self.damping, self.iterations = float(damping), int(iterations)
+        n = robot.dof
+        self._frames, self._jac = np.empty((n + 1, 4, 4)), np.empty((6, n))
 
     def target(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The configuration (rad) that moves the flange by ``a * step`` from ``q``, as far as
-        ``max_step`` allows."""
-        robot = self.robot
-        goal = robot.fk(q)[:3, 3] + a * self.step
-        damping2 = self.damping * self.damping * np.eye(3)
-        current = q
-        for _ in range(self.iterations):
-            jac = robot.jacobian(current)[:3]
-            error = goal - robot.fk(current)[:3, 3]
-            current = current + jac.T @ np.linalg.solve(jac @ jac.T + damping2, error)
-        dq = current - q
-        over = float(np.max(np.abs(dq) / self.max_step))
-        return q + dq / over if over > 1.0 else current
+        ``max_step`` allows (one compiled call: ``envs.robot.kernels.cartesian_target``)."""
+        out = np.empty(self.robot.dof)
+        kernels.cartesian_target(np.ascontiguousarray(q, dtype=float), np.asarray(a, dtype=float) * self.step,
+                                 self.robot.dh_table, self.max_step, self.damping, self.iterations, out,
+                                 self._frames, self._jac)
+        return out

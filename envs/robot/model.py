@@ -1,5 +1,5 @@
 """The robot model: a serial arm described by a TOML file (standard DH table, limits, inertials,
-collision shapes), with forward kinematics in numpy. The file is read by ``envs.robot.robot_file``, the URDF
+collision shapes), with forward kinematics and the Jacobian compiled (``envs.robot.kernels``, numba). The file is read by ``envs.robot.robot_file``, the URDF
 for PyBullet written by ``envs.robot.urdf``, the analytic IK is ``envs.robot.kinematics``.
 
 Frames (all metres, 4x4 homogeneous transforms):
@@ -61,6 +61,7 @@ class Robot:
     payload: float = 0.0
     _urdf_cache: dict = field(default_factory=dict, repr=False, compare=False)
     _dynamics_cache: dict = field(default_factory=dict, repr=False, compare=False)
+    _kinematics_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -96,17 +97,28 @@ class Robot:
     def dh_frames(self, q: np.ndarray) -> np.ndarray:
         """DH frames 0..n in the base frame for configuration(s) ``q`` of shape (..., n).
 
-        Returns (..., n + 1, 4, 4); element 0 is the identity (base), element n the flange.
+        Returns (..., n + 1, 4, 4); element 0 is the identity (base), element n the flange. Compiled
+        (``envs.robot.kernels.chain_batch``).
         """
+        from envs.robot import kernels
+
         q = self._check_q(q)
         batch = q.shape[:-1]
-        frames = np.empty(batch + (self.dof + 1, 4, 4))
-        current = np.broadcast_to(np.eye(4), batch + (4, 4)).copy()
-        frames[..., 0, :, :] = current
-        for i in range(self.dof):
-            current = current @ dh(q[..., i] + self.offset[i], self.d[i], self.a[i], self.alpha[i])
-            frames[..., i + 1, :, :] = current
-        return frames
+        rows = np.ascontiguousarray(q.reshape(-1, self.dof))
+        frames = np.empty((rows.shape[0], self.dof + 1, 4, 4))
+        kernels.chain_batch(rows, self.dh_table, frames)
+        return frames.reshape(batch + (self.dof + 1, 4, 4))
+
+    @property
+    def dh_table(self) -> np.ndarray:
+        """The DH table as the compiled kinematics take it ((n, 5): d, a, cos alpha, sin alpha, offset;
+        see ``envs.robot.kernels``), built once."""
+        table = self._kinematics_cache.get("dh")
+        if table is None:
+            from envs.robot.kernels import dh_table
+
+            table = self._kinematics_cache.setdefault("dh", dh_table(self.d, self.a, self.alpha, self.offset))
+        return table
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Flange pose(s) in the base frame: (..., n) -> (..., 4, 4), metres."""
@@ -168,16 +180,14 @@ class Robot:
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """The geometric Jacobian of the flange (tool0) at one configuration ``q`` ((n,) rad): (6, n),
         rows 0-2 the flange origin's linear velocity (m/s) and rows 3-5 the angular velocity (rad/s) in
-        the base frame per unit joint speed (rad/s)."""
+        the base frame per unit joint speed (rad/s). Compiled (``envs.robot.kernels.jacobian``)."""
+        from envs.robot import kernels
+
         q = self._check_q(q)
         if q.ndim != 1:
             raise ValueError(f"jacobian takes one configuration of {self.dof} values, got shape {q.shape}")
-        frames = self.dh_frames(q)
-        axes = frames[:-1, :3, 2]  # joint i turns about the z axis of DH frame i - 1
-        origins = frames[:-1, :3, 3]
         out = np.empty((6, self.dof))
-        out[:3] = np.cross(axes, frames[-1, :3, 3] - origins).T
-        out[3:] = axes.T
+        kernels.jacobian(np.ascontiguousarray(q), self.dh_table, out)
         return out
 
     def keep_out_boxes(self, margin: float = 0.05) -> tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...]:

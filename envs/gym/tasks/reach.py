@@ -16,6 +16,7 @@ from envs.collision.protocol import CollisionChecker, bisection_order
 from envs.gym.arguments import choice, integer, number
 from envs.gym.tasks.protocol import Problem
 from envs.robot import Robot
+from envs.robot import kernels
 from scenes import Scene
 
 GOALS = ("joint", "position")
@@ -100,6 +101,7 @@ class ReachTask:
         self._half_range = (self._upper - self._lower) / 2.0
         self._mid = (self._upper + self._lower) / 2.0
         self._frames = [robot.frame_index("wrist"), robot.frame_index("tool0")]
+        self._dh = robot.dh_table
         self._boxes = np.zeros((0, 2, 3))
         self._warned_fallback = False
 
@@ -120,10 +122,13 @@ class ReachTask:
         self._boxes = np.array([obj.aabb() for obj in scene.objects if obj.role != "floor"]).reshape(-1, 2, 3)
 
     def achieved_goal(self, q: np.ndarray) -> np.ndarray:
-        """The goal vector (float32) the arm achieves at ``q`` (rad)."""
+        """The goal vector (float32) the arm achieves at ``q`` ((n,) rad): the normalised joints, or the
+        flange position (m; compiled, ``envs.robot.kernels.flange_positions``, equal to ``robot.fk``'s)."""
         if self.goal_mode == "joint":
             return ((q - self._mid) / self._half_range).astype(np.float32)
-        return self.robot.fk(q)[:3, 3].astype(np.float32)
+        out = np.empty((1, 3))
+        kernels.flange_positions(np.ascontiguousarray(q, dtype=np.float64).reshape(1, -1), self._dh, out)
+        return out[0].astype(np.float32)
 
     desired_goal = achieved_goal  # the goal vector of a goal configuration
 
