@@ -4,15 +4,26 @@ random scene, memory growth over many random-scene resets and over many new rand
 table and writes JSON.
 
     python scripts/bench_env.py [--steps 20000] [--resets 10000] [--worlds 1000] [--out out/bench_env.json]
+        [--matrix-steps 3000] [--before DIR]
 
 Targets: >= 5,000 kinematic steps/s on one core; reset with a new random scene < 10 ms; < 20 MB memory
-growth over 10,000 random-scene resets and over 1,000 new random worlds. Wall-clock numbers on a
+growth over 10,000 random-scene resets and over 1,000 new random worlds; the v1 step (Cartesian
+action) >= 10,000 per CPU second with the PyBullet checker (issue 22). Wall-clock numbers on a
 shared machine are noisy: CPU time (process_time) is given beside them.
+
+The step matrix (v0 and v1, ``backend="bullet"`` and ``"fast"``, through ``gym.make`` as a user would
+call it, resets included) runs in fresh processes; ``--before DIR`` runs the same code against another
+checkout (e.g. a worktree of an older commit, ``git worktree add --detach /tmp/before e8ce49d``) in the
+same run, interleaved, and compares the rollouts' refused steps and final configurations (the checker's
+answers must not change).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -31,6 +42,37 @@ from envs.collision.benchmarks import bench_world_memory, machine_info, rss_mb  
 TARGET_STEPS_PER_S = 5000
 TARGET_RESET_MS = 10.0
 TARGET_GROWTH_MB = 20.0
+TARGET_V1_STEPS_PER_CPU_S = 10000
+MATRIX_IDS = ("cellplan/IRB140Reach-v0", "cellplan/IRB140Reach-v1", "cellplan/IRB140ReachObstacles-v1")
+MATRIX_BACKENDS = ("bullet", "fast")
+
+#: One cell of the step matrix, run in a fresh process against the checkout on PYTHONPATH: random
+#: actions through gym.make (resets on termination or truncation), steps per CPU second, and what the
+#: rollout's checker said (refused steps, a digest of the configurations visited).
+_MATRIX_CELL = """
+import json, sys, time, warnings
+warnings.simplefilter("ignore")
+import numpy as np, gymnasium as gym, envs
+env_id, backend, steps, seed = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+env = gym.make(env_id, backend=backend)
+actions = np.random.default_rng(seed).uniform(-1, 1, (steps,) + env.action_space.shape).astype(np.float32)
+env.reset(seed=seed)
+for a in actions[:200]:
+    if any(env.step(a)[2:4]):
+        env.reset()
+env.reset(seed=seed)
+refused, visited = 0, 0.0
+cpu, wall = time.process_time(), time.perf_counter()
+for a in actions:
+    _, _, terminated, truncated, info = env.step(a)
+    refused += info["refused"]
+    visited += float(env.unwrapped.configuration.sum())
+    if terminated or truncated:
+        env.reset()
+cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+print(json.dumps({"steps_per_cpu_s": steps / cpu, "steps_per_s": steps / wall, "refused": refused,
+                  "visited": visited, "module": envs.__file__}))
+"""
 
 
 def bench_steps(steps: int, seed: int, **kw) -> dict:
@@ -50,6 +92,56 @@ def bench_steps(steps: int, seed: int, **kw) -> dict:
         out[label] = {"steps_per_s": steps / wall, "steps_per_cpu_s": steps / cpu, "refused_fraction": refused / steps}
         env.close()
     return out
+
+
+def _matrix_cell(root: Path, env_id: str, backend: str, steps: int, seed: int) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    out = subprocess.run([sys.executable, "-c", _MATRIX_CELL, env_id, backend, str(steps), str(seed)],
+                         capture_output=True, text=True, env=env, cwd=str(root))
+    if out.returncode != 0:
+        fail(f"the step matrix failed in {root} for {env_id} {backend}: {out.stderr.strip().splitlines()[-1]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def bench_step_matrix(steps: int, seed: int, before: Path | None, rounds: int = 2) -> list[dict]:
+    """Steps per CPU second of v0/v1 x bullet/fast (the best of ``rounds`` fresh processes, the
+    checkouts interleaved), and whether the before checkout's rollouts saw the same checker answers."""
+    roots = {"after": Path(__file__).resolve().parents[1]}
+    if before is not None:
+        roots = {"before": before.resolve(), **roots}
+    rows = []
+    for env_id in MATRIX_IDS:
+        for backend in MATRIX_BACKENDS:
+            row = {"env_id": env_id, "backend": backend, "steps": steps}
+            for _ in range(rounds):
+                for label, root in roots.items():
+                    cell = _matrix_cell(root, env_id, backend, steps, seed)
+                    if not cell["module"].startswith(str(root)):
+                        fail(f"the {label} run imported envs from {cell['module']}, not from {root}")
+                    best = row.get(label)
+                    if best is None or cell["steps_per_cpu_s"] > best["steps_per_cpu_s"]:
+                        row[label] = cell
+            if before is not None:
+                b, a = row["before"], row["after"]
+                row["speedup"] = a["steps_per_cpu_s"] / b["steps_per_cpu_s"]
+                row["same_answers"] = b["refused"] == a["refused"] and abs(b["visited"] - a["visited"]) < 1e-6 * steps
+            rows.append(row)
+    return rows
+
+
+def print_step_matrix(rows: list[dict]) -> None:
+    before = "before" in rows[0]
+    head = f"{'env.step (gym.make, resets incl.)':<40}{'after /CPU s':>13}"
+    if before:
+        head += f"{'before /CPU s':>14}{'speedup':>9}{'same answers':>14}"
+    print(head + f"{'refused':>9}")
+    for row in rows:
+        line = f"{row['env_id'].split('/')[1] + ', ' + row['backend']:<40}{row['after']['steps_per_cpu_s']:>13,.0f}"
+        if before:
+            line += (f"{row['before']['steps_per_cpu_s']:>14,.0f}{row['speedup']:>8.1f}x"
+                     f"{'yes' if row['same_answers'] else 'NO':>14}")
+        print(line + f"{row['after']['refused'] / row['steps']:>9.2f}")
+    print(f"target: v1 with the PyBullet checker >= {TARGET_V1_STEPS_PER_CPU_S:,} steps per CPU second\n")
 
 
 def bench_resets(resets: int, seed: int) -> list[dict]:
@@ -134,10 +226,25 @@ def main() -> int:
     parser.add_argument("--resets", type=int, default=10000, help="random-scene resets for the memory check")
     parser.add_argument("--worlds", type=int, default=1000, help="new random worlds for the memory check")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--matrix-steps", type=int, default=3000, help="steps per cell of the v0/v1 x backend matrix")
+    parser.add_argument("--before", type=Path, default=None,
+                        help="another checkout to time the step matrix against (e.g. a worktree of e8ce49d)")
+    parser.add_argument("--matrix-only", action="store_true", help="time the step matrix (and the batched env) only")
     parser.add_argument("--out", default="out/bench_env.json", help="JSON file to write")
     args = parser.parse_args()
-    if args.steps < 1 or args.timing_resets < 1 or args.resets < 1 or args.worlds < 2:
-        fail("--steps, --timing-resets and --resets must be at least 1, and --worlds at least 2")
+    if args.steps < 1 or args.timing_resets < 1 or args.resets < 1 or args.worlds < 2 or args.matrix_steps < 1:
+        fail("--steps, --timing-resets, --resets and --matrix-steps must be at least 1, and --worlds at least 2")
+    if args.before is not None and not (args.before / "envs" / "__init__.py").is_file():
+        fail(f"--before {args.before}: not a cellplan checkout (no envs/__init__.py there)")
+
+    matrix = bench_step_matrix(args.matrix_steps, args.seed, args.before)
+    print_step_matrix(matrix)
+    v1_bullet = next(r for r in matrix if r["env_id"].endswith("Reach-v1") and r["backend"] == "bullet")
+    if args.matrix_only:
+        met = {"v1_steps_per_cpu_s": v1_bullet["after"]["steps_per_cpu_s"] >= TARGET_V1_STEPS_PER_CPU_S}
+        write_json(args.out, {"machine": machine_info(), "step_matrix": matrix, "met": met})
+        print(f"wrote {args.out}")
+        return 0
 
     import warnings
 
@@ -175,6 +282,7 @@ def main() -> int:
         "reset_ms": mean_reset < TARGET_RESET_MS,
         "reset_memory": memory["growth_mb"] < TARGET_GROWTH_MB,
         "world_memory": worlds["growth_mb"] < TARGET_GROWTH_MB,
+        "v1_steps_per_cpu_s": v1_bullet["after"]["steps_per_cpu_s"] >= TARGET_V1_STEPS_PER_CPU_S,
     }
     print("\n" + ", ".join(f"{k}: {'met' if v else 'MISSED'}" for k, v in verdict.items()))
     write_json(args.out, {
@@ -185,6 +293,7 @@ def main() -> int:
         "mean_reset_ms": mean_reset,
         "reset_memory": memory,
         "world_memory": worlds,
+        "step_matrix": matrix,
         "met": verdict,
     })
     print(f"wrote {args.out}")

@@ -53,6 +53,13 @@ ENV_IDS: dict[str, tuple[str, dict, int]] = {
     **{env_id: ("envs.gym.reach_env:ArmReachEnv", {**V1, **kw}, steps) for env_id, kw, steps in CURRICULUM.values()},
 }
 
+#: The batched env (``envs.gym.vector_env``) behind ``gym.make_vec(id, num_envs=N,
+#: vectorization_mode="vector_entry_point")``, for every id whose scene is fixed.
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    env_id: "envs.gym.vector_env:" + ("ArmReachFlatVectorEnv" if entry.endswith("FlatEnv") else "ArmReachVectorEnv")
+    for env_id, (entry, kwargs, _) in ENV_IDS.items() if kwargs.get("scene") != "random"
+}
+
 
 def register_envs() -> None:
     """Register the cellplan ids with Gymnasium (idempotent; imports gymnasium)."""
@@ -61,7 +68,8 @@ def register_envs() -> None:
     for env_id, (entry_point, kwargs, steps) in ENV_IDS.items():
         if env_id in registry:
             continue
-        register(id=env_id, entry_point=entry_point, max_episode_steps=steps, kwargs=dict(kwargs))
+        register(id=env_id, entry_point=entry_point, vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
+                 max_episode_steps=steps, kwargs=dict(kwargs))
 
 
 def register_when_gymnasium_loads() -> None:
