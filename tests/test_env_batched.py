@@ -142,3 +142,71 @@ def test_what_the_batched_env_cannot_do_is_refused_with_one_sentence():
     flat = gym.make_vec("cellplan/IRB140ReachFlat-v1", num_envs=2, vectorization_mode="vector_entry_point")
     assert isinstance(flat, ArmReachFlatVectorEnv) and flat.reset(seed=0)[0].shape == (2, 57 + 6)
     flat.close()
+
+
+def test_the_sb3_adapter_resets_in_the_same_step_and_reports_the_terminal_observation():
+    from envs.gym.sb3_vec import SB3VecAdapter, make_sb3_vec
+
+    n = 4
+    adapter = make_sb3_vec("cellplan/IRB140Reach-v1", n, max_episode_steps=6)
+    reference = gym.make_vec("cellplan/IRB140Reach-v1", num_envs=n, vectorization_mode="vector_entry_point",
+                             max_episode_steps=6, autoreset_mode=AutoresetMode.SAME_STEP)
+    try:
+        adapter.seed(11)
+        obs = adapter.reset()
+        ref_obs, _ = reference.reset(seed=11)
+        assert data_equivalence(obs, ref_obs, exact=True)  # SB3's seed(s) gives sub-env i seed s + i
+        rng = np.random.default_rng(2)
+        dones_seen = 0
+        for _ in range(6):
+            a = _controller(obs, 3, rng)
+            obs, rewards, dones, infos = adapter.step(a)
+            ref_obs, ref_rewards, term, trunc, ref_info = reference.step(a)
+            assert data_equivalence(obs, ref_obs, exact=True)
+            np.testing.assert_array_equal(rewards, ref_rewards.astype(np.float32))
+            np.testing.assert_array_equal(dones, term | trunc)
+            assert len(infos) == n and "is_success" in infos[0]
+            for i in np.flatnonzero(dones):
+                dones_seen += 1
+                for key in obs:
+                    np.testing.assert_array_equal(infos[i]["terminal_observation"][key], ref_info["final_obs"][key][i])
+                assert not np.array_equal(infos[i]["terminal_observation"]["desired_goal"], obs["desired_goal"][i])
+                assert infos[i]["TimeLimit.truncated"] == bool(trunc[i] and not term[i])
+        assert dones_seen >= n  # every first episode ended by the time limit of 6 steps, or earlier by success
+        (rewards,) = adapter.env_method("compute_reward", obs["achieved_goal"], obs["desired_goal"], infos, indices=[0])
+        assert rewards.shape == (n,)
+        assert adapter.get_attr("num_envs", indices=[0, 1]) == [n, n]
+    finally:
+        adapter.close()
+        reference.close()
+    with pytest.raises(ValueError, match="build the batched env with autoreset_mode=AutoresetMode.SAME_STEP"):
+        SB3VecAdapter(ArmReachVectorEnv(2))
+
+
+@pytest.mark.slow
+def test_sb3_trains_on_the_batched_env_ppo_flat_and_sac_with_her():
+    import torch
+    from stable_baselines3 import PPO, SAC, HerReplayBuffer
+
+    from envs.gym.sb3_vec import make_sb3_vec
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # two threads on a busy two-core machine run many times slower than one
+    try:
+        _train_briefly(PPO, SAC, HerReplayBuffer, make_sb3_vec)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _train_briefly(PPO, SAC, HerReplayBuffer, make_sb3_vec) -> None:
+    venv = make_sb3_vec("cellplan/IRB140ReachFlat-v1", 8)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=64, n_epochs=1, device="cpu", seed=0)
+    model.learn(128)
+    assert model.num_timesteps == 128
+    venv.close()
+    venv = make_sb3_vec("cellplan/IRB140Reach-v1", 4, max_episode_steps=5)
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=HerReplayBuffer, learning_starts=40, batch_size=16,
+                device="cpu", seed=0, policy_kwargs={"net_arch": [32, 32]})
+    model.learn(60)
+    assert model.replay_buffer.size() * 4 >= 60 and model.num_timesteps == 60
+    venv.close()
