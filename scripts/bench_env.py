@@ -4,7 +4,7 @@ random scene, memory growth over many random-scene resets and over many new rand
 table and writes JSON.
 
     python scripts/bench_env.py [--steps 20000] [--resets 10000] [--worlds 1000] [--out out/bench_env.json]
-        [--matrix-steps 3000] [--before DIR]
+        [--matrix-steps 3000] [--before DIR] [--num-envs 1,16,64,256,512,1024] [--batched-steps 200]
 
 Targets: >= 5,000 kinematic steps/s on one core; reset with a new random scene < 10 ms; < 20 MB memory
 growth over 10,000 random-scene resets and over 1,000 new random worlds; the v1 step (Cartesian
@@ -15,7 +15,9 @@ The step matrix (v0 and v1, ``backend="bullet"`` and ``"fast"``, through ``gym.m
 call it, resets included) runs in fresh processes; ``--before DIR`` runs the same code against another
 checkout (e.g. a worktree of an older commit, ``git worktree add --detach /tmp/before e8ce49d``) in the
 same run, interleaved, and compares the rollouts' refused steps and final configurations (the checker's
-answers must not change).
+answers must not change). The batched env (``gym.make_vec(..., vectorization_mode="vector_entry_point")``)
+is timed over N sub-envs, random actions, autoresets included: aggregate env steps per CPU second on
+one core (target >= 200,000 at N = 256-1024).
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ TARGET_STEPS_PER_S = 5000
 TARGET_RESET_MS = 10.0
 TARGET_GROWTH_MB = 20.0
 TARGET_V1_STEPS_PER_CPU_S = 10000
+TARGET_BATCHED_STEPS_PER_S = 200000
+BATCHED_IDS = ("cellplan/IRB140Reach-v1", "cellplan/IRB140ReachObstacles-v1")
 MATRIX_IDS = ("cellplan/IRB140Reach-v0", "cellplan/IRB140Reach-v1", "cellplan/IRB140ReachObstacles-v1")
 MATRIX_BACKENDS = ("bullet", "fast")
 
@@ -144,6 +148,39 @@ def print_step_matrix(rows: list[dict]) -> None:
     print(f"target: v1 with the PyBullet checker >= {TARGET_V1_STEPS_PER_CPU_S:,} steps per CPU second\n")
 
 
+def bench_batched(sizes: list[int], steps: int, seed: int) -> list[dict]:
+    """Aggregate env steps per CPU second of the batched env for each N (random actions, autoresets
+    and their problem draws included), per id."""
+    rows = []
+    for env_id in BATCHED_IDS:
+        for n in sizes:
+            venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+            actions = np.random.default_rng(seed).uniform(-1, 1, (steps + 5, n) + venv.single_action_space.shape)
+            venv.reset(seed=seed)
+            for a in actions[:5]:
+                venv.step(a)
+            ends = refused = 0
+            cpu, wall = time.process_time(), time.perf_counter()
+            for a in actions[5:]:
+                _, _, terminated, truncated, info = venv.step(a)
+                ends += int(np.count_nonzero(terminated | truncated))
+                refused += int(np.count_nonzero(info["refused"]))
+            cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+            venv.close()
+            rows.append({"env_id": env_id, "num_envs": n, "batch_steps": steps, "env_steps_per_cpu_s": n * steps / cpu,
+                         "env_steps_per_s": n * steps / wall, "episodes_ended": ends,
+                         "refused_fraction": refused / (n * steps)})
+    return rows
+
+
+def print_batched(rows: list[dict]) -> None:
+    print(f"{'batched env (make_vec, one core)':<40}{'N':>6}{'env steps /CPU s':>18}{'per s':>11}{'ended':>8}{'refused':>9}")
+    for row in rows:
+        print(f"{row['env_id'].split('/')[1]:<40}{row['num_envs']:>6}{row['env_steps_per_cpu_s']:>18,.0f}"
+              f"{row['env_steps_per_s']:>11,.0f}{row['episodes_ended']:>8}{row['refused_fraction']:>9.2f}")
+    print(f"target: >= {TARGET_BATCHED_STEPS_PER_S:,} env steps/s at N = 256-1024\n")
+
+
 def bench_resets(resets: int, seed: int) -> list[dict]:
     """Resets with a new random scene, per family, split into scene generation, World.set_scene and
     the rest (drawing start and goal, encoding the scene)."""
@@ -230,19 +267,32 @@ def main() -> int:
     parser.add_argument("--before", type=Path, default=None,
                         help="another checkout to time the step matrix against (e.g. a worktree of e8ce49d)")
     parser.add_argument("--matrix-only", action="store_true", help="time the step matrix (and the batched env) only")
+    parser.add_argument("--num-envs", default="1,16,64,256,512,1024", help="comma-separated N for the batched env")
+    parser.add_argument("--batched-steps", type=int, default=200, help="batch steps timed per N")
     parser.add_argument("--out", default="out/bench_env.json", help="JSON file to write")
     args = parser.parse_args()
     if args.steps < 1 or args.timing_resets < 1 or args.resets < 1 or args.worlds < 2 or args.matrix_steps < 1:
         fail("--steps, --timing-resets, --resets and --matrix-steps must be at least 1, and --worlds at least 2")
+    try:
+        sizes = [int(v) for v in args.num_envs.split(",")]
+    except ValueError:
+        fail(f"--num-envs {args.num_envs!r}: give comma-separated positive integers, e.g. 1,16,256")
+    if min(sizes) < 1 or args.batched_steps < 1:
+        fail(f"--num-envs ({args.num_envs}) and --batched-steps ({args.batched_steps}) must be positive")
     if args.before is not None and not (args.before / "envs" / "__init__.py").is_file():
         fail(f"--before {args.before}: not a cellplan checkout (no envs/__init__.py there)")
 
     matrix = bench_step_matrix(args.matrix_steps, args.seed, args.before)
     print_step_matrix(matrix)
     v1_bullet = next(r for r in matrix if r["env_id"].endswith("Reach-v1") and r["backend"] == "bullet")
+    batched = bench_batched(sizes, args.batched_steps, args.seed)
+    print_batched(batched)
+    at_scale = [r["env_steps_per_cpu_s"] for r in batched if 256 <= r["num_envs"] <= 1024]
+    batched_met = bool(at_scale) and max(at_scale) >= TARGET_BATCHED_STEPS_PER_S
     if args.matrix_only:
-        met = {"v1_steps_per_cpu_s": v1_bullet["after"]["steps_per_cpu_s"] >= TARGET_V1_STEPS_PER_CPU_S}
-        write_json(args.out, {"machine": machine_info(), "step_matrix": matrix, "met": met})
+        met = {"v1_steps_per_cpu_s": v1_bullet["after"]["steps_per_cpu_s"] >= TARGET_V1_STEPS_PER_CPU_S,
+               "batched_steps_per_s": batched_met}
+        write_json(args.out, {"machine": machine_info(), "step_matrix": matrix, "batched": batched, "met": met})
         print(f"wrote {args.out}")
         return 0
 
@@ -283,6 +333,7 @@ def main() -> int:
         "reset_memory": memory["growth_mb"] < TARGET_GROWTH_MB,
         "world_memory": worlds["growth_mb"] < TARGET_GROWTH_MB,
         "v1_steps_per_cpu_s": v1_bullet["after"]["steps_per_cpu_s"] >= TARGET_V1_STEPS_PER_CPU_S,
+        "batched_steps_per_s": batched_met,
     }
     print("\n" + ", ".join(f"{k}: {'met' if v else 'MISSED'}" for k, v in verdict.items()))
     write_json(args.out, {
@@ -294,6 +345,7 @@ def main() -> int:
         "reset_memory": memory,
         "world_memory": worlds,
         "step_matrix": matrix,
+        "batched": batched,
         "met": verdict,
     })
     print(f"wrote {args.out}")

@@ -210,3 +210,31 @@ def _train_briefly(PPO, SAC, HerReplayBuffer, make_sb3_vec) -> None:
     model.learn(60)
     assert model.replay_buffer.size() * 4 >= 60 and model.num_timesteps == 60
     venv.close()
+
+
+@pytest.mark.parametrize("env_id,candidates", [
+    ("cellplan/IRB140Reach-v1", 16), ("cellplan/IRB140ReachObstacles-v1", 16), ("cellplan/IRB140ReachObstacles-v1", 1),
+], ids=["v1", "obstacles", "obstacles-one-candidate"])
+def test_the_batched_draw_poses_the_problems_of_draw_and_leaves_the_generators_as_draw_does(env_id, candidates,
+                                                                                            monkeypatch):
+    import envs.gym.tasks.reach as reach
+    from envs.gym.reach_env import reach_parts
+
+    monkeypatch.setattr(reach, "_BATCH_CANDIDATES", candidates)  # one candidate: most problems fall back to draw
+    parts = reach_parts(backend="fast", **gym.spec(env_id).kwargs)
+    task, world = parts["task"], parts["checker"]
+    try:
+        task.set_scene(world.scene)
+        seeds = range(40)
+        one_by_one = [np.random.default_rng(s) for s in seeds]
+        batched = [np.random.default_rng(s) for s in seeds]
+        for _ in range(2):  # twice: the second round starts from where the first left the generators
+            expected = [task.draw(world, rng) for rng in one_by_one]
+            got = task.draw_batch(world, batched)
+            for e, g in zip(expected, got):
+                np.testing.assert_array_equal(g.start, e.start)
+                np.testing.assert_array_equal(g.goal, e.goal)
+                assert (g.blocked, g.fallback) == (e.blocked, e.fallback)
+            assert [r.bit_generator.state for r in batched] == [r.bit_generator.state for r in one_by_one]
+    finally:
+        world.close()

@@ -199,16 +199,19 @@ class ArmReachVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ the batch
     def _reset_envs(self, mask: np.ndarray) -> np.ndarray:
-        """Draw a new problem for each sub-env in ``mask`` (with its own generator); the checks spent, (N,)."""
+        """Draw a new problem for each sub-env in ``mask``, each with its own generator, in one
+        ``ReachTask.draw_batch``; the checks spent, (N,) (the batch's, shared out evenly)."""
         checks = np.zeros(self.num_envs, np.int64)
-        for i in np.flatnonzero(mask):
-            before = self.world.checks
-            problem = self.task.draw(self.world, self._rngs[i])
-            self.configurations[i] = problem.start
-            self._achieved[i] = self.task.achieved_goal(problem.start)
-            self._desired[i] = self.task.desired_goal(problem.goal)
-            checks[i] = self.world.checks - before
         rows = np.flatnonzero(mask)
+        before = self.world.checks
+        problems = self.task.draw_batch(self.world, [self._rngs[i] for i in rows])
+        for i, problem in zip(rows, problems):
+            self.configurations[i] = problem.start
+            self._desired[i] = self.task.desired_goal(problem.goal)
+        self._achieved[rows] = self._goals(self.configurations[rows])
+        spent = self.world.checks - before
+        checks[rows] = spent // max(1, len(rows))
+        checks[rows[: spent % max(1, len(rows))]] += 1
         self._distance[rows] = self.task.distance(self._achieved[rows], self._desired[rows])
         self._prev_action[rows] = 0.0
         self._elapsed[rows] = 0

@@ -113,8 +113,9 @@ def cartesian_target(q, dx, dh, max_step, damping, iterations, out, F, J):
     e = np.empty(3)
     y = np.empty(3)
     d2 = damping * damping
-    for _ in range(iterations):
-        chain(out, dh, F)
+    for it in range(iterations):
+        if it > 0:  # the first linearisation is at q, whose frames F already holds
+            chain(out, dh, F)
         jacobian_from(F, J)
         e[0], e[1], e[2] = gx - F[n, 0, 3], gy - F[n, 1, 3], gz - F[n, 2, 3]
         for r in range(3):

@@ -43,6 +43,11 @@ _ACROSS_MIN, _ACROSS_MAX = 0.2, 1.0
 #: With a goal radius (m) goal configurations are drawn within radius / _LEVER rad of the start on
 #: every joint (a joint moves the flange by about its angle times a lever of this many metres).
 _LEVER = 0.5
+#: ``draw_batch`` checks this many goal candidates per problem at once (then rewinds the generator).
+_BATCH_CANDIDATES = 16
+#: ... and recomputes a candidate's start-goal distance one by one when the batch's lies this close (m
+#: or rad) to a bound of ``_distance_fits`` (the batched norm may round differently in the last bit).
+_EDGE = 1e-9
 
 
 class ReachTask:
@@ -215,6 +220,66 @@ class ReachTask:
             self._warned_fallback = True
         return Problem(q0, q1, blocked, why)
 
+    def draw_batch(self, world: CollisionChecker, rngs: list[np.random.Generator]) -> list[Problem]:
+        """``[self.draw(world, rng) for rng in rngs]``: the same problems, and each generator left in the
+        same state. With a fixed start (``start="home"``) and free segments only (``blocked_fraction =
+        0``: v1's presets), the goal candidates of all problems are drawn ahead (``_BATCH_CANDIDATES``
+        each) and checked in one compiled batch, then each generator is rewound to what ``draw``
+        consumes; the batch checks more configurations than ``draw`` would (``world.checks``)."""
+        if self.start_mode != "home" or self.blocked_fraction != 0.0 or not rngs:
+            return [self.draw(world, rng) for rng in rngs]
+        start = self._given(world, "start", self.robot.home.astype(float))
+        k = min(_BATCH_CANDIDATES, self.max_tries)
+        states, candidates = [], []
+        for rng in rngs:
+            before = rng.bit_generator.state
+            rng.random()  # draw's want_blocked (never true here)
+            states.append((before, rng.bit_generator.state))
+            candidates.append(self._draw_goals(rng, start, k))
+        goals = np.concatenate(candidates)
+        valid = world.is_valid_batch(goals)
+        distance = self._distances(start, goals)
+        out = []
+        for i, rng in enumerate(rngs):
+            chosen = None
+            for j in range(i * k, (i + 1) * k):
+                if valid[j] and self._fits_at(distance[j], start, goals[j]) and not self._probe(world, start, goals[j]) \
+                        and world.motion_valid(start, goals[j], self.blocked_resolution):
+                    chosen = j
+                    break
+            if chosen is None:  # none of the first k: draw as draw does, from where it starts
+                rng.bit_generator.state = states[i][0]
+                out.append(self.draw(world, rng))
+                continue
+            rng.bit_generator.state = states[i][1]
+            self._draw_goals(rng, start, chosen - i * k + 1)  # consume what draw would have drawn
+            out.append(Problem(start.copy(), goals[chosen].copy(), False, ""))
+        return out
+
+    def _draw_goals(self, rng: np.random.Generator, q0: np.ndarray, count: int) -> np.ndarray:
+        """``count`` goal candidates (count, n) from ``q0``: the same numbers as ``count`` calls of
+        ``_draw_goal`` (numpy fills the rows in order)."""
+        if self.goal_radius is None:
+            return rng.uniform(self._lower, self._upper, (count, self.robot.dof))
+        spread = self.goal_radius if self.goal_mode == "joint" else self.goal_radius / _LEVER
+        return q0 + rng.uniform(-spread, spread, (count, self.robot.dof))
+
+    def _distances(self, q0: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """``_problem_distance(q0, g)`` for each row g of ``goals`` (m, n), batched (to rounding)."""
+        if self.goal_mode == "joint":
+            return np.linalg.norm(goals - q0, axis=1)
+        x = np.empty((len(goals) + 1, 3))
+        kernels.flange_positions(np.vstack([q0[None], goals]), self._dh, x)
+        return np.linalg.norm(x[1:] - x[0], axis=1)
+
+    def _fits_at(self, batched: float, q0: np.ndarray, q1: np.ndarray) -> bool:
+        """``_distance_fits`` of the pair, trusting the batched distance unless it lies within ``_EDGE`` of
+        a bound (then the pair's own ``_problem_distance`` decides, as in ``draw``)."""
+        bounds = (self.min_goal_distance,) + (() if self.goal_radius is None else (self.goal_radius,))
+        if min(abs(batched - b) for b in bounds) < _EDGE:
+            return self._distance_fits(self._problem_distance(q0, q1))
+        return self._distance_fits(float(batched))
+
     def _search(self, world: CollisionChecker, rng: np.random.Generator, start, goal, want_blocked: bool):
         """Rejection sampling (and, for wanted blocked segments, building across a witness): a
         ``Problem`` of the wanted kind, else the first valid pair (q0, q1, blocked or None if unknown),
@@ -346,7 +411,8 @@ class ReachTask:
     def _problem_distance(self, q0: np.ndarray, q1: np.ndarray) -> float:
         if self.goal_mode == "joint":
             return float(np.linalg.norm(q1 - q0))
-        x = self.robot.fk(np.stack([q0, q1]))[:, :3, 3]
+        x = np.empty((2, 3))
+        kernels.flange_positions(np.stack([q0, q1]).astype(np.float64), self._dh, x)  # robot.fk's, compiled
         return float(np.linalg.norm(x[1] - x[0]))
 
 
