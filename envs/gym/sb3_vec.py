@@ -81,8 +81,9 @@ def make_sb3_vec(env_id: str, num_envs: int, **keywords: Any) -> SB3VecAdapter:
     in same-step autoreset mode; ``keywords`` as the id's (e.g. ``max_episode_steps``, ``goal_radius``)."""
     import gymnasium as gym
 
-    import envs  # noqa: F401  (registers the ids)
+    from envs.gym.registration import register_envs
 
+    register_envs()
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
                         autoreset_mode=AutoresetMode.SAME_STEP, **keywords)
     return SB3VecAdapter(venv)
