@@ -35,6 +35,8 @@ from learning.normalization import ObservationNormalizer, identity
 
 CONFIG_SCHEMA = 2
 ALGORITHMS = ("sac", "tqc", "ppo")
+#: How the training envs run: in this process, one process each, or as one batch (``envs.gym.vector_env``).
+VEC_KINDS = ("dummy", "subproc", "batched")
 #: The registered ids older configs and the plain defaults refer to.
 DICT_V0, FLAT_V0 = "cellplan/IRB140Reach-v0", "cellplan/IRB140ReachFlat-v0"
 
@@ -73,6 +75,8 @@ class TrainSettings:
     def checked(self) -> "TrainSettings":
         if self.algo not in ALGORITHMS:
             raise TrainingError(f"unknown algorithm {self.algo!r}; algorithms: {', '.join(ALGORITHMS)}")
+        if self.vec not in VEC_KINDS:
+            raise TrainingError(f"unknown vec {self.vec!r}; one of {', '.join(VEC_KINDS)}")
         if self.her and self.algo == "ppo":
             raise TrainingError("--her needs --algo sac or tqc (HER relabels an off-policy replay buffer; PPO has none)")
         if self.env_id is None:
@@ -121,7 +125,11 @@ def _v0_asked_for():
 def default_hyperparameters(settings: TrainSettings) -> dict:
     """The algorithm's settings: for SAC/TQC those RL Zoo uses on the field's reach tasks (learning
     rate 1e-3, batch 256, gamma 0.95, tau 0.05, a 64x64 net; see the README for why)."""
-    if settings.algo == "ppo":
+    if settings.algo == "ppo" and settings.vec == "batched":
+        # hundreds of envs: short rollouts each, 8 minibatches per epoch (not thousands of 64-sample ones)
+        n_steps = max(16, min(128, settings.steps // settings.n_envs))
+        out = {"n_steps": n_steps, "batch_size": max(64, n_steps * settings.n_envs // 8), "net_arch": [256, 256]}
+    elif settings.algo == "ppo":
         n_steps = max(16, min(2048, settings.steps // settings.n_envs))
         out = {"n_steps": n_steps, "batch_size": min(64, n_steps * settings.n_envs), "net_arch": [256, 256]}
     else:
@@ -182,6 +190,7 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     reward = probe.unwrapped.task.reward_mode
     eval_env = probe
 
+    import gymnasium as gym
     import torch
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.env_util import make_vec_env
@@ -189,14 +198,21 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
 
     torch.set_num_threads(settings.threads)
     try:
-        # "envs:" imports the package in every worker, which registers the ids there too.
-        with _v0_asked_for():
-            venv = make_vec_env(
-                "envs:" + settings.env_id, n_envs=settings.n_envs, seed=settings.seed,
-                env_kwargs={**env_kwargs, "max_episode_steps": episode_steps},
-                vec_env_cls=SubprocVecEnv if settings.vec == "subproc" else DummyVecEnv,
-            )
-    except (ValueError, RuntimeError) as exc:
+        if settings.vec == "batched":  # N envs stepped as one compiled batch (envs.gym.vector_env)
+            from envs.gym.sb3_vec import make_sb3_vec
+
+            with _v0_asked_for():
+                venv = make_sb3_vec(settings.env_id, settings.n_envs, max_episode_steps=episode_steps, **env_kwargs)
+            venv.seed(settings.seed)
+        else:
+            # "envs:" imports the package in every worker, which registers the ids there too.
+            with _v0_asked_for():
+                venv = make_vec_env(
+                    "envs:" + settings.env_id, n_envs=settings.n_envs, seed=settings.seed,
+                    env_kwargs={**env_kwargs, "max_episode_steps": episode_steps},
+                    vec_env_cls=SubprocVecEnv if settings.vec == "subproc" else DummyVecEnv,
+                )
+    except (ValueError, RuntimeError, gym.error.Error) as exc:
         raise TrainingError(str(exc)) from None
     normalizer = None
     if settings.normalize:

@@ -95,8 +95,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-envs", type=_positive_int, default=1, help="parallel envs (default 1)")
-    parser.add_argument("--vec", choices=("dummy", "subproc"), default="dummy",
-                        help="run the envs in this process (dummy) or one process each (subproc)")
+    parser.add_argument("--vec", choices=("dummy", "subproc", "batched"), default="dummy",
+                        help="run the envs in this process (dummy), one process each (subproc), or as one "
+                             "compiled batch on the fast backend (batched: fixed-scene ids)")
     parser.add_argument("--max-episode-steps", type=_positive_int, help="episode length (default: the id's)")
     parser.add_argument("--net", type=_net, help="hidden layer sizes (default 64,64 for SAC/TQC, 256,256 for PPO)")
     parser.add_argument("--eval-every", type=_positive_int, help="evaluate every N steps (default: steps / 10, at least 1000) and at the end")

@@ -92,6 +92,10 @@ def _train(*args, cwd, timeout=300):
     (["--algo", "ppo", "--steps", "10", "--out", "x", "--scene", "nowhere"], "no standard scene named 'nowhere'"),
     (["--algo", "sac", "--steps", "10", "--out", "x", "--scene", "random", "--family", "kitchen"],
      "unknown scene family 'kitchen'"),
+    (["--algo", "sac", "--her", "--preset", "shelf", "--vec", "batched", "--n-envs", "2", "--steps", "10", "--out", "x"],
+     "doesn't have a vector entry point"),
+    (["--algo", "ppo", "--env-id", "cellplan/IRB140ReachFlat-v1", "--vec", "batched", "--env-kw", "backend=bullet",
+      "--steps", "10", "--out", "x"], "the batched env runs on the compiled backend ('fast')"),
 ])
 def test_train_policy_refuses_bad_arguments_with_one_sentence(tmp_path, args, message):
     result = _train(*args, cwd=tmp_path)
@@ -133,6 +137,18 @@ def test_train_policy_trains_and_saves_a_model(tmp_path, algo):
         action, _ = model.predict(obs)
         assert env.action_space.contains(action)
         env.close()
+
+
+@pytest.mark.slow
+def test_train_policy_trains_on_the_batched_env(tmp_path):
+    out = tmp_path / "batched"
+    result = _train("--algo", "ppo", "--env-id", "cellplan/IRB140ReachFlat-v1", "--vec", "batched", "--n-envs", "16",
+                    "--steps", "512", "--out", str(out), "--net", "32,32", "--eval-episodes", "3", "--no-progress",
+                    cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    config = json.loads((out / "config.json").read_text())
+    assert config["result"]["steps"] >= 512 and config["settings"]["vec"] == "batched"
+    assert config["hyperparameters"]["n_steps"] == 32 and config["hyperparameters"]["batch_size"] == 64
 
 
 EVALUATE = ROOT / "scripts" / "evaluate_policy.py"
