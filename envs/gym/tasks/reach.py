@@ -7,15 +7,16 @@ achieved and desired goals are, and owns the one reward function that ``step`` a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from envs.gym.arguments import choice, number
 from envs.collision.protocol import CollisionChecker, bisection_order
+from envs.gym.arguments import choice, integer, number
+from envs.gym.tasks.protocol import Problem
 from envs.robot import Robot
+from envs.robot import kernels
 from scenes import Scene
 
 GOALS = ("joint", "position")
@@ -42,21 +43,16 @@ _ACROSS_MIN, _ACROSS_MAX = 0.2, 1.0
 #: With a goal radius (m) goal configurations are drawn within radius / _LEVER rad of the start on
 #: every joint (a joint moves the flange by about its angle times a lever of this many metres).
 _LEVER = 0.5
-
-
-@dataclass(frozen=True)
-class Problem:
-    """One episode's problem: start and goal (rad, (n,)), whether the straight joint-space segment
-    between them is blocked, and "" or why the wanted kind of segment was not found."""
-
-    start: np.ndarray
-    goal: np.ndarray
-    blocked: bool
-    fallback: str
+#: ``draw_batch`` checks this many goal candidates per problem at once (then rewinds the generator).
+_BATCH_CANDIDATES = 16
+#: ... and recomputes a candidate's start-goal distance one by one when the batch's lies this close (m
+#: or rad) to a bound of ``_distance_fits`` (the batched norm may round differently in the last bit).
+_EDGE = 1e-9
 
 
 class ReachTask:
-    """Problems, goals, success and reward of the reach task (arguments as ``ArmReachEnv``'s)."""
+    """Problems, goals, success and reward of the reach task (arguments as ``ArmReachEnv``'s; the
+    defaults live here only). A ``envs.gym.tasks.CurriculumTask``."""
 
     def __init__(
         self,
@@ -80,6 +76,7 @@ class ReachTask:
         number("blocked_resolution", blocked_resolution, lo=0.0, lo_open=True)
         number("collision_penalty", collision_penalty, lo=0.0)
         number("success_bonus", success_bonus, lo=0.0)
+        integer("max_tries", max_tries, 1)
         if goal_tolerance is None:
             goal_tolerance = 0.1 if goal == "joint" else 0.02
         number("goal_tolerance", goal_tolerance, lo=0.0, lo_open=True)
@@ -109,8 +106,19 @@ class ReachTask:
         self._half_range = (self._upper - self._lower) / 2.0
         self._mid = (self._upper + self._lower) / 2.0
         self._frames = [robot.frame_index("wrist"), robot.frame_index("tool0")]
+        self._dh = robot.dh_table
         self._boxes = np.zeros((0, 2, 3))
         self._warned_fallback = False
+
+    def set_curriculum(self, goal_radius: float | None = None, blocked_fraction: float | None = None) -> None:
+        """Change the goal radius and/or the blocked share from the next ``draw`` on (a curriculum's
+        knob); each is checked as the constructor checks it, None leaves it as it is."""
+        if goal_radius is not None:
+            number("goal_radius", goal_radius, lo=self.min_goal_distance, lo_open=True)
+            self.goal_radius = float(goal_radius)
+        if blocked_fraction is not None:
+            number("blocked_fraction", blocked_fraction, lo=0.0, hi=1.0)
+            self.blocked_fraction = float(blocked_fraction)
 
     # ------------------------------------------------------------------ goals and reward
     def set_scene(self, scene: Scene) -> None:
@@ -119,10 +127,13 @@ class ReachTask:
         self._boxes = np.array([obj.aabb() for obj in scene.objects if obj.role != "floor"]).reshape(-1, 2, 3)
 
     def achieved_goal(self, q: np.ndarray) -> np.ndarray:
-        """The goal vector (float32) the arm achieves at ``q`` (rad)."""
+        """The goal vector (float32) the arm achieves at ``q`` ((n,) rad): the normalised joints, or the
+        flange position (m; compiled, ``envs.robot.kernels.flange_positions``, equal to ``robot.fk``'s)."""
         if self.goal_mode == "joint":
             return ((q - self._mid) / self._half_range).astype(np.float32)
-        return self.robot.fk(q)[:3, 3].astype(np.float32)
+        out = np.empty((1, 3))
+        kernels.flange_positions(np.ascontiguousarray(q, dtype=np.float64).reshape(1, -1), self._dh, out)
+        return out[0].astype(np.float32)
 
     desired_goal = achieved_goal  # the goal vector of a goal configuration
 
@@ -208,6 +219,66 @@ class ReachTask:
             gym.logger.warn(why + " (warned once per env; info['fallback'] tells every time)")
             self._warned_fallback = True
         return Problem(q0, q1, blocked, why)
+
+    def draw_batch(self, world: CollisionChecker, rngs: list[np.random.Generator]) -> list[Problem]:
+        """``[self.draw(world, rng) for rng in rngs]``: the same problems, and each generator left in the
+        same state. With a fixed start (``start="home"``) and free segments only (``blocked_fraction =
+        0``: v1's presets), the goal candidates of all problems are drawn ahead (``_BATCH_CANDIDATES``
+        each) and checked in one compiled batch, then each generator is rewound to what ``draw``
+        consumes; the batch checks more configurations than ``draw`` would (``world.checks``)."""
+        if self.start_mode != "home" or self.blocked_fraction != 0.0 or not rngs:
+            return [self.draw(world, rng) for rng in rngs]
+        start = self._given(world, "start", self.robot.home.astype(float))
+        k = min(_BATCH_CANDIDATES, self.max_tries)
+        states, candidates = [], []
+        for rng in rngs:
+            before = rng.bit_generator.state
+            rng.random()  # draw's want_blocked (never true here)
+            states.append((before, rng.bit_generator.state))
+            candidates.append(self._draw_goals(rng, start, k))
+        goals = np.concatenate(candidates)
+        valid = world.is_valid_batch(goals)
+        distance = self._distances(start, goals)
+        out = []
+        for i, rng in enumerate(rngs):
+            chosen = None
+            for j in range(i * k, (i + 1) * k):
+                if valid[j] and self._fits_at(distance[j], start, goals[j]) and not self._probe(world, start, goals[j]) \
+                        and world.motion_valid(start, goals[j], self.blocked_resolution):
+                    chosen = j
+                    break
+            if chosen is None:  # none of the first k: draw as draw does, from where it starts
+                rng.bit_generator.state = states[i][0]
+                out.append(self.draw(world, rng))
+                continue
+            rng.bit_generator.state = states[i][1]
+            self._draw_goals(rng, start, chosen - i * k + 1)  # consume what draw would have drawn
+            out.append(Problem(start.copy(), goals[chosen].copy(), False, ""))
+        return out
+
+    def _draw_goals(self, rng: np.random.Generator, q0: np.ndarray, count: int) -> np.ndarray:
+        """``count`` goal candidates (count, n) from ``q0``: the same numbers as ``count`` calls of
+        ``_draw_goal`` (numpy fills the rows in order)."""
+        if self.goal_radius is None:
+            return rng.uniform(self._lower, self._upper, (count, self.robot.dof))
+        spread = self.goal_radius if self.goal_mode == "joint" else self.goal_radius / _LEVER
+        return q0 + rng.uniform(-spread, spread, (count, self.robot.dof))
+
+    def _distances(self, q0: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """``_problem_distance(q0, g)`` for each row g of ``goals`` (m, n), batched (to rounding)."""
+        if self.goal_mode == "joint":
+            return np.linalg.norm(goals - q0, axis=1)
+        x = np.empty((len(goals) + 1, 3))
+        kernels.flange_positions(np.vstack([q0[None], goals]), self._dh, x)
+        return np.linalg.norm(x[1:] - x[0], axis=1)
+
+    def _fits_at(self, batched: float, q0: np.ndarray, q1: np.ndarray) -> bool:
+        """``_distance_fits`` of the pair, trusting the batched distance unless it lies within ``_EDGE`` of
+        a bound (then the pair's own ``_problem_distance`` decides, as in ``draw``)."""
+        bounds = (self.min_goal_distance,) + (() if self.goal_radius is None else (self.goal_radius,))
+        if min(abs(batched - b) for b in bounds) < _EDGE:
+            return self._distance_fits(self._problem_distance(q0, q1))
+        return self._distance_fits(float(batched))
 
     def _search(self, world: CollisionChecker, rng: np.random.Generator, start, goal, want_blocked: bool):
         """Rejection sampling (and, for wanted blocked segments, building across a witness): a
@@ -340,7 +411,8 @@ class ReachTask:
     def _problem_distance(self, q0: np.ndarray, q1: np.ndarray) -> float:
         if self.goal_mode == "joint":
             return float(np.linalg.norm(q1 - q0))
-        x = self.robot.fk(np.stack([q0, q1]))[:, :3, 3]
+        x = np.empty((2, 3))
+        kernels.flange_positions(np.stack([q0, q1]).astype(np.float64), self._dh, x)  # robot.fk's, compiled
         return float(np.linalg.norm(x[1] - x[0]))
 
 
