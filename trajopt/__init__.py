@@ -13,12 +13,12 @@ loaded on the first fast solve.
 
 from .check import check_trajectory, fit_checked_path
 from .dynamics import batch_inverse_dynamics, path_dynamics
-from .fileio import load_csv, save_csv
 from .limits import Limits
 from .path import Path
 from .grid import DEFAULT_GRID, auto_grid, make_grid
 from .retime import retime
-from .trajectory import Samples, Trajectory
+from .samples import Samples, load_csv, save_csv
+from .trajectory import Trajectory
 
 __all__ = [
     "Path",

@@ -11,13 +11,12 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
+from .constraints import Rows, row_label
 from .dynamics import PathDynamics
 from .limits import Limits
 from .velocity import VelocityPoints, velocity_caps
 
 __all__ = ["FastResult", "solve_fast", "typical_speed"]
-
-_KINDS = ("acceleration", "torque")
 
 
 @dataclass
@@ -29,26 +28,27 @@ class FastResult:
     stages: int
 
 
-def typical_speed(pd: PathDynamics, limits: Limits, bmax: NDArray[np.float64]) -> float:
+def typical_speed(pd: PathDynamics, rows: Optional[Rows], bmax: NDArray[np.float64]) -> float:
     """Order of magnitude of s'^2 on this path from whichever limits are given (the scale B)."""
     from .socp import _scale_estimate
 
-    return _scale_estimate(pd, limits, bmax)
+    return _scale_estimate(pd, rows, bmax)
 
 
-def _describe(code: int, k: int, n: int, pd: PathDynamics, vj: NDArray) -> str:
+def _describe(code: int, k: int, pd: PathDynamics, vj: NDArray, speed_rows: list, row_names: list) -> str:
     """'; the binding constraint is the ...' for a row code of stage k (see reachability)."""
     s = pd.s
     if code == -1:
         if vj[k] < 0:
             return ""
-        return f"; the binding constraint is the velocity limit of joint {vj[k] + 1} at s = {s[k]:.4g} (grid index {k})"
+        kind, j = speed_rows[vj[k]]
+        return f"; the binding constraint is the {row_label(kind, j)} at s = {s[k]:.4g} (grid index {k})"
+    R = len(row_names)
     side, rest = code % 2, code // 2
-    j, rest = rest % n, rest // n
-    kind, end = rest % 2, rest // 2
+    r, end = rest % R, rest // R
     p = k + end
-    return (f"; the binding constraint is the {'lower' if side else 'upper'} {_KINDS[kind]} limit of joint "
-            f"{j + 1} at s = {s[p]:.4g} (grid index {p})")
+    kind, j = row_names[r]
+    return f"; the binding constraint is the {'lower' if side else 'upper'} {row_label(kind, j)} at s = {s[p]:.4g} (grid index {p})"
 
 
 def _first_row(binds: NDArray, ks) -> tuple[int, int]:
@@ -70,14 +70,14 @@ def solve_fast(
     from .reachability import FAIL_NONE, FAIL_START_HIGH, Stages, reach
 
     K = len(pd.s) - 1
-    n = pd.dq.shape[1]
-    bmax, vj = velocity_caps(pd.dq, limits.velocity, vel_points, start_b, end_b)
-    B = typical_speed(pd, limits, bmax)
+    bmax, vj = velocity_caps(limits.speed_bound(pd.q, pd.dq), vel_points, start_b, end_b)
+    rows, names = limits.rows(pd)
+    B = typical_speed(pd, rows, bmax)
     X = bmax / B
     X[0] = X[K] = np.inf  # the boundary speeds are fixed (and checked against bmax before)
-    torque = limits.torque if pd.m is not None else None
     t0 = time.perf_counter()
-    stages = Stages(pd.s, B, pd.dq, pd.ddq, limits.acceleration, pd.m, pd.c, pd.g, torque, X)
+    stages = Stages(pd.s, B, rows, X)
+    ctx = dict(pd=pd, vj=vj, speed_rows=limits.speed_rows(), row_names=names)
     status, stage, x, lo, hi, bb, bf = reach(stages, start_b / B, end_b / B)
     if status == FAIL_NONE:
         polish(stages, lo, hi, x)
@@ -86,7 +86,7 @@ def solve_fast(
         return FastResult(b=b, solve_time=time.perf_counter() - t0, stages=K)
     if status == FAIL_START_HIGH:
         code, k = _first_row(bb, range(K))
-        why = _describe(code, k, n, pd, vj) if k >= 0 else ""
+        why = _describe(code, k, **ctx) if k >= 0 else ""
         raise ValueError(
             f"start_speed s' = {np.sqrt(start_b):.6g} 1/s cannot be met: the limits allow at most "
             f"s' = {np.sqrt(max(hi[0] * B, 0.0)):.6g} 1/s at s = {pd.s[0]:g} (grid index 0) to still stop "
@@ -95,7 +95,7 @@ def solve_fast(
     st2, _, x2, _, _, _, bf2 = reach(stages, start_b / B, 0.0, end_free=True, X_end=bmax[K] / B)
     if st2 == FAIL_NONE and x2[K] * B < end_b:
         code, k = _first_row(bf2, range(K - 1, -1, -1))
-        why = _describe(code, k, n, pd, vj) if k >= 0 else ""
+        why = _describe(code, k, **ctx) if k >= 0 else ""
         raise ValueError(
             f"end_speed s' = {np.sqrt(end_b):.6g} 1/s cannot be met: the limits allow at most "
             f"s' = {np.sqrt(max(x2[K] * B, 0.0)):.6g} 1/s at s = {pd.s[K]:g} (grid index {K}) from the "

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
+    from .constraints import Evaluation
     from .path import Path
     from .trajectory import Trajectory
 
@@ -109,7 +110,8 @@ def auto_grid(path: "Path") -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class Excess:
     """Largest ratio |value| / limit (on its side) inside each interval, (K,), and where the worst
-    one is: kind ("velocity", "acceleration", "torque"), joint (1-based), s."""
+    one is: kind (the limit's name: "velocity", "acceleration", "torque", ...), joint (1-based, 0: none),
+    s."""
 
     ratio: NDArray[np.float64]
     worst: float
@@ -121,14 +123,17 @@ class Excess:
         return f"the sampled {self.kind} of joint {self.joint} was {self.worst:.4g}x its limit at s = {self.s:.4g}"
 
 
-def _ratio(values: NDArray, bound: NDArray) -> NDArray:
+def _ratio(values: NDArray, bound) -> NDArray:
+    """value / the bound on its side ((M, R)); lo, hi broadcast against `values`."""
     lo, hi = bound
-    return np.where(values >= 0, values / hi, values / lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(values >= 0, values / hi, values / lo)
 
 
 def limit_excess(traj: "Trajectory") -> Excess:
     """Sample `traj` inside every interval (7 points and any knot inside, exact s(t) with constant
-    s'') and compare velocity, acceleration and (with inverse dynamics) torque with the limits."""
+    s'') and compare every limit's values there (:meth:`trajopt.constraints.Constraint.sampled`) with
+    its bounds."""
     s, b, a = traj.s, traj.b, traj.a
     K = len(a)
     ds = np.diff(s)
@@ -137,32 +142,45 @@ def limit_excess(traj: "Trajectory") -> Excess:
     kk = np.concatenate([np.repeat(np.arange(K), len(_CHECK_U)),
                          np.clip(np.searchsorted(s, inner, side="right") - 1, 0, K - 1)])
     bs = np.maximum(b[kk] + 2.0 * a[kk] * (sp - s[kk]), 0.0)
-    path, lim = traj.path, traj.limits
-    dq, ddq = path.dq(sp), path.ddq(sp)
-    sd = np.sqrt(bs)
-    qd = dq * sd[:, None]
-    qdd = dq * a[kk][:, None] + ddq * bs[:, None]
-    found = []
-    if lim.velocity is not None:
-        found.append(("velocity", _ratio(qd, lim.velocity)))
-    if lim.acceleration is not None:
-        found.append(("acceleration", _ratio(qdd, lim.acceleration)))
-    if lim.torque is not None and traj.inverse_dynamics is not None:
-        from .dynamics import batch_inverse_dynamics
-
-        tau = batch_inverse_dynamics(traj.inverse_dynamics, path.q(sp), qd, qdd, batched=traj.batched)
-        found.append(("torque", _ratio(tau, lim.torque)))
+    ev = sample_evaluation(traj, sp, np.sqrt(bs), a[kk])
     per_point = np.zeros(sp.size)
     worst = (0.0, "velocity", 1, 0.0)
-    for kind, r in found:
+    for c in traj.limits.constraints:
+        if c.needs_dynamics and traj.inverse_dynamics is None:
+            continue
+        values, lo, hi = c.sampled(ev)
+        r = _ratio(values, (lo, hi))
         m = r.max(axis=1)
         per_point = np.maximum(per_point, m)
         i = int(np.argmax(m))
         if m[i] > worst[0]:
-            worst = (float(m[i]), kind, int(np.argmax(r[i])) + 1, float(sp[i]))
+            worst = (float(m[i]), c.name, int(c.joints[int(np.argmax(r[i]))]) + 1, float(sp[i]))
     ratio = np.zeros(K)
     np.maximum.at(ratio, kk, per_point)
     return Excess(ratio, *worst)
+
+
+def sample_evaluation(traj: "Trajectory", sp: NDArray[np.float64], sd: NDArray[np.float64],
+                      sdd: NDArray[np.float64]) -> "Evaluation":
+    """The trajectory's quantities at path points `sp` with s' = `sd` and s'' = `sdd` (all (M,)), for
+    the limits' sampled checks; torques and path dynamics are computed only if a limit asks."""
+    from .constraints import Evaluation
+    from .dynamics import batch_inverse_dynamics, path_dynamics
+
+    path = traj.path
+    q, dq, ddq = path.q(sp), path.dq(sp), path.ddq(sp)
+    qd = dq * sd[:, None]
+    qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
+    idf = traj.inverse_dynamics
+
+    def torque():
+        return batch_inverse_dynamics(idf, q, qd, qdd, batched=traj.batched)
+
+    def path_data():
+        return path_dynamics(path, sp, idf, batched=traj.batched)
+
+    return Evaluation(s=sp, sd=sd, sdd=sdd, q=q, dq=dq, ddq=ddq, qd=qd, qdd=qdd,
+                      _torque=None if idf is None else torque, _path_data=path_data)
 
 
 def _inner_knots(s: NDArray[np.float64], knots: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -1,75 +1,23 @@
-"""Joint limits for retiming: velocity (rad/s), acceleration (rad/s^2), torque (N m)."""
+"""The limits of a retiming: a list of limit objects (:mod:`trajopt.constraints`), with the per-joint
+velocity (rad/s), acceleration (rad/s^2), torque (N m) and jerk (rad/s^3) limits built by name."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Sequence, Union
+from typing import Iterable, Optional
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
+
+from .constraints import Constraint, JointAcceleration, JointTorque, JointVelocity, RowLimit, Rows, SpeedLimit
+from .constraints.base import LimitSpec, joint_bounds
 
 __all__ = ["Limits"]
-
-LimitSpec = Union[ArrayLike, Sequence[ArrayLike], None]
-
-
-def _bounds(name: str, unit: str, spec: LimitSpec, zero_inside: bool) -> Optional[NDArray[np.float64]]:
-    """Parse a limit into a (2, n) array [lower; upper] or None.
-
-    `spec` is either an (n,) array of positive bounds (|x_i| <= v_i) or a pair (lower, upper) of
-    (n,) arrays. With `zero_inside`, lower < 0 < upper is required (rest must be allowed).
-    """
-    if spec is None:
-        return None
-    try:
-        if isinstance(spec, (tuple, list)) and len(spec) == 2 and np.ndim(spec[0]) == 1:
-            lo, hi, pair = np.asarray(spec[0], dtype=float), np.asarray(spec[1], dtype=float), True
-        elif isinstance(spec, np.ndarray) and spec.ndim == 2 and spec.shape[0] == 2:
-            lo, hi, pair = spec[0].astype(float), spec[1].astype(float), True
-        else:
-            hi = np.asarray(spec, dtype=float)
-            lo, pair = -hi, False
-    except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"{name} limits must be an array of n numbers or a (lower, upper) pair: {exc}"
-        ) from None
-    if lo.shape != hi.shape:
-        raise ValueError(
-            f"{name} limits: lower and upper must have the same length, got {lo.shape} and {hi.shape}"
-        )
-    if hi.ndim != 1 or hi.size < 1:
-        raise ValueError(f"{name} limits must be a 1-D array with one entry per joint, got shape {hi.shape}")
-    for label, arr in (("lower", lo), ("upper", hi)):
-        bad = np.flatnonzero(~np.isfinite(arr))
-        if bad.size:
-            raise ValueError(f"{name} {label} limit of joint {bad[0] + 1} is not finite ({arr[bad[0]]})")
-    if not pair:
-        bad = np.flatnonzero(hi <= 0)
-        if bad.size:
-            raise ValueError(
-                f"{name} limit of joint {bad[0] + 1} must be positive, got {hi[bad[0]]} {unit}"
-            )
-    else:
-        bad = np.flatnonzero(lo >= hi)
-        if bad.size:
-            j = bad[0]
-            raise ValueError(
-                f"{name} limits of joint {j + 1}: lower ({lo[j]}) must be below upper ({hi[j]}) {unit}"
-            )
-        if zero_inside:
-            bad = np.flatnonzero((lo >= 0) | (hi <= 0))
-            if bad.size:
-                j = bad[0]
-                raise ValueError(
-                    f"{name} limits of joint {j + 1} must satisfy lower < 0 < upper so the arm can "
-                    f"be at rest, got ({lo[j]}, {hi[j]}) {unit}"
-                )
-    return np.vstack([lo, hi])
 
 
 @dataclass(frozen=True, init=False)
 class Limits:
-    """Joint limits, each optional.
+    """Joint limits, each optional, plus any other limit objects.
 
     Parameters
     ----------
@@ -82,17 +30,26 @@ class Limits:
     velocity_scale:
         Factor in (0, 1] applied to the velocity limits before solving (the thesis recommends
         running below the limit to keep control authority). Needs velocity limits.
+    jerk:
+        (n,) positive bounds (rad/s^3), or a pair with lower < 0 < upper: a jerk-limited retiming
+        (:mod:`trajopt.jerk`).
+    extra:
+        More limit objects (:class:`trajopt.constraints.Constraint` subclasses), e.g. a cap on one
+        joint's speed or a Cartesian speed.
 
     Attributes
     ----------
-    velocity, acceleration, torque: (2, n) arrays [lower; upper] (velocity already scaled), or None.
-    n_dof: the number of joints, or None if no limit is given.
+    velocity, acceleration, torque, jerk: (2, n) arrays [lower; upper] (velocity already scaled), or None.
+    constraints: every limit object, the named ones first (what the solvers consume).
+    n_dof: the number of joints, or None if no limit says.
     """
 
     velocity: Optional[NDArray[np.float64]]
     acceleration: Optional[NDArray[np.float64]]
     torque: Optional[NDArray[np.float64]]
     velocity_scale: float
+    jerk: Optional[NDArray[np.float64]]
+    constraints: tuple
 
     def __init__(
         self,
@@ -100,6 +57,8 @@ class Limits:
         acceleration: LimitSpec = None,
         torque: LimitSpec = None,
         velocity_scale: float = 1.0,
+        jerk: LimitSpec = None,
+        extra: Iterable[Constraint] = (),
     ) -> None:
         try:
             scale = float(velocity_scale)
@@ -107,36 +66,116 @@ class Limits:
             raise ValueError(f"velocity_scale must be a number in (0, 1], got {velocity_scale!r}") from None
         if not (np.isfinite(scale) and 0.0 < scale <= 1.0):
             raise ValueError(f"velocity_scale must be in (0, 1], got {velocity_scale}")
-        vel = _bounds("velocity", "rad/s", velocity, zero_inside=True)
-        acc = _bounds("acceleration", "rad/s^2", acceleration, zero_inside=True)
-        tau = _bounds("torque", "N m", torque, zero_inside=False)
+        vel = joint_bounds("velocity", "rad/s", velocity, zero_inside=True)
+        acc = joint_bounds("acceleration", "rad/s^2", acceleration, zero_inside=True)
+        tau = joint_bounds("torque", "N m", torque, zero_inside=False)
+        jrk = joint_bounds("jerk", "rad/s^3", jerk, zero_inside=True)
         if vel is None and scale != 1.0:
             raise ValueError("velocity_scale < 1 needs velocity limits to scale")
-        sizes = {k: v.shape[1] for k, v in (("velocity", vel), ("acceleration", acc), ("torque", tau)) if v is not None}
+        extra = tuple(extra)
+        for c in extra:
+            if not isinstance(c, Constraint):
+                raise ValueError(f"extra limits must be trajopt.constraints.Constraint objects, got {type(c).__name__}")
+        named = (("velocity", vel), ("acceleration", acc), ("torque", tau), ("jerk", jrk))
+        sizes = {k: v.shape[1] for k, v in named if v is not None}
+        sizes.update({type(c).__name__: c.n_dof for c in extra if c.n_dof is not None})
         if len(set(sizes.values())) > 1:
             raise ValueError(f"limits disagree on the number of joints: {sizes}")
         if vel is not None:
             vel = vel * scale
-        object.__setattr__(self, "velocity", vel)
-        object.__setattr__(self, "acceleration", acc)
-        object.__setattr__(self, "torque", tau)
-        object.__setattr__(self, "velocity_scale", scale)
+        built: list[Constraint] = []
+        if vel is not None:
+            built.append(JointVelocity(vel))
+        if acc is not None:
+            built.append(JointAcceleration(acc))
+        if tau is not None:
+            built.append(JointTorque(tau))
+        if jrk is not None:
+            from .jerk import JointJerk
+
+            built.append(JointJerk(jrk))
+        for key, value in (("velocity", vel), ("acceleration", acc), ("torque", tau), ("velocity_scale", scale),
+                           ("jerk", jrk), ("constraints", tuple(built) + extra)):
+            object.__setattr__(self, key, value)
+
+    @classmethod
+    def of(cls, limits: "Limits | Iterable[Constraint]") -> "Limits":
+        """`limits` itself, or a Limits holding the given limit objects; ValueError for anything else."""
+        if isinstance(limits, Limits):
+            return limits
+        if isinstance(limits, Constraint):
+            return cls(extra=(limits,))
+        try:
+            items = tuple(limits)
+        except TypeError:
+            raise ValueError(f"limits must be a trajopt.Limits or a list of limit objects, got {type(limits).__name__}") from None
+        return cls(extra=items)
 
     @property
     def n_dof(self) -> Optional[int]:
-        for arr in (self.velocity, self.acceleration, self.torque):
-            if arr is not None:
-                return int(arr.shape[1])
+        for c in self.constraints:
+            if c.n_dof is not None:
+                return int(c.n_dof)
         return None
 
     def check_dof(self, n: int) -> None:
-        """Raise ValueError unless every given limit has `n` entries."""
-        for name, arr in (("velocity", self.velocity), ("acceleration", self.acceleration), ("torque", self.torque)):
-            if arr is not None and arr.shape[1] != n:
-                raise ValueError(f"{name} limits have {arr.shape[1]} joints but the path has {n}")
+        """Raise ValueError unless every limit fits a path of `n` joints."""
+        for c in self.constraints:
+            c.check_dof(n)
+
+    def of_order(self, order: int) -> tuple:
+        """The limit objects of one order (1: speed, 2: rows, 3: jerk)."""
+        return tuple(c for c in self.constraints if c.order == order)
+
+    @property
+    def needs_dynamics(self) -> bool:
+        """Whether some limit uses the inverse dynamics (m, c, g)."""
+        return any(c.needs_dynamics for c in self.constraints)
 
     def torque_scale(self) -> Optional[NDArray[np.float64]]:
         """(n,) max(|lower|, |upper|) of the torque limits (N m), used to normalise torques."""
-        if self.torque is None:
-            return None
-        return np.max(np.abs(self.torque), axis=0)
+        for c in self.constraints:
+            if isinstance(c, JointTorque):
+                return c.scale()
+        return None
+
+    def speed_bound(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """The largest s'^2 that every speed limit allows at M points ((M,), inf: none) and which row
+        sets it ((M,) index into :meth:`speed_rows`, -1: none)."""
+        M = dq.shape[0]
+        bmax, row = np.full(M, np.inf), np.full(M, -1, dtype=np.int64)
+        base = 0
+        for c in self.of_order(1):
+            b, r = c.speed_bound(q, dq)
+            lower = b < bmax
+            bmax = np.where(lower, b, bmax)
+            row = np.where(lower & (r >= 0), base + r, row)
+            base += len(c.joints)
+        return bmax, row
+
+    def speed_rows(self) -> list[tuple[str, int]]:
+        """(kind, joint 0-based or -1) of every speed-limit row, in the order of :meth:`speed_bound`."""
+        return [(c.name, int(j)) for c in self.of_order(1) for j in c.joints]
+
+    def row_limits(self) -> tuple[RowLimit, ...]:
+        return self.of_order(2)
+
+    def speed_limits(self) -> tuple[SpeedLimit, ...]:
+        return self.of_order(1)
+
+    def rows(self, pd) -> tuple[Optional["Rows"], list[tuple[str, int]]]:
+        """Every row limit's rows at the points of `pd` stacked side by side: a :class:`Rows` with A, Bq,
+        C, lo, hi all (K+1, R) (None when there are no rows), and (kind, joint) per row. Limits that
+        need dynamics are left out when `pd` has none (retime asks for inverse dynamics first)."""
+        parts, names = [], []
+        for c in self.of_order(2):
+            if c.needs_dynamics and pd.m is None:
+                continue
+            r = c.rows(pd)
+            parts.append(r)
+            names += [(c.name, int(j)) for j in c.joints]
+        if not parts:
+            return None, names
+        cat = [np.concatenate([np.broadcast_to(np.asarray(getattr(r, key), dtype=float), r.A.shape) for r in parts], axis=1)
+               for key in ("A", "Bq", "C", "lo", "hi")]
+        return Rows(*cat), names

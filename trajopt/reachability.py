@@ -2,8 +2,9 @@
 
 The discretisation is the SOCP's (:mod:`trajopt.socp`): grid s_0..s_K, b_k = s'^2, a_k = s'' constant on
 interval k, a_k = (b_{k+1} - b_k) / (2 ds_k). On interval k every limit is linear in (x, y) = (b_k,
-b_{k+1}) / B (B a typical s'^2, for conditioning): acceleration qdd = q' a + q'' b and torque
-tau = m a + c b + g at both ends of the interval (b_k at its start, b_{k+1} at its end, both with a_k),
+b_{k+1}) / B (B a typical s'^2, for conditioning): every row lo <= A a + Bq b + C <= hi of the row
+limits (:mod:`trajopt.constraints`: acceleration qdd = q' a + q'' b, torque tau = m a + c b + g, any
+other) at both ends of the interval (b_k at its start, b_{k+1} at its end, both with a_k),
 the velocity bound b <= bmax at the grid points, and (1 - u) x + u y <= bmax(s_u) / B at the interior
 velocity points of :func:`trajopt.velocity.velocity_points`. So interval k is a convex polygon P_k in
 (x, y), and:
@@ -18,9 +19,10 @@ velocity points of :func:`trajopt.velocity.velocity_points`. So interval k is a 
 
 Rows whose two coefficients vanish (a joint at rest, a zero path derivative) are dropped exactly:
 they read 0 <= h, which the gravity check before solving guarantees. Every row is scaled to a unit
-largest coefficient. Rows are coded for diagnostics: ((end * 2 + kind) * n + joint) * 2 + side with
-end 0 = the interval's start point, kind 0 = acceleration, 1 = torque, side 0 = upper, 1 = lower;
--1 for the velocity bound at the grid point; -2 for the controllable set of the next stage.
+largest coefficient. Rows are coded for diagnostics: (end * R + r) * 2 + side with end 0 = the
+interval's start point, r the row of the stacked row limits (:meth:`trajopt.Limits.rows`, R of them),
+side 0 = upper, 1 = lower; -1 for the velocity bound at the grid point; -2 for the controllable set of
+the next stage.
 
 The greedy pass is optimal where every row is monotone (lattice: a row alpha x + beta y <= h with
 alpha, beta of opposite signs or one zero). Near a joint's reversal (q'_i = 0 with q''_i != 0) an
@@ -46,37 +48,28 @@ _EPS = 1e-12
 
 
 @njit(cache=True)
-def _stage_rows(k, n, ds, B, dq, ddq, acc, has_acc, M, C, G, tau, has_tau, ra, rb, rh, rc):  # pragma: no cover - compiled
+def _stage_rows(k, ds, B, A, Bq, C, LO, HI, ra, rb, rh, rc):  # pragma: no cover - compiled
     """Rows alpha x + beta y <= h of interval k into ra, rb, rh (codes in rc); returns their count."""
     cnt = 0
+    R = A.shape[1]
     w = B / (2.0 * ds)
     for e in range(2):
         p = k + e
-        for kind in range(2):
-            if kind == 0 and not has_acc:
-                continue
-            if kind == 1 and not has_tau:
-                continue
-            for j in range(n):
-                if kind == 0:
-                    la, lb, off = dq[p, j], ddq[p, j], 0.0
-                    lo, hi = acc[0, j], acc[1, j]
-                else:
-                    la, lb, off = M[p, j], C[p, j], G[p, j]
-                    lo, hi = tau[0, j], tau[1, j]
-                # value = la (y - x) B / (2 ds) + lb B (x or y) + off
-                if e == 0:
-                    al, be = -la * w + lb * B, la * w
-                else:
-                    al, be = -la * w, la * w + lb * B
-                sc = max(abs(al), abs(be))
-                if sc <= 0.0:
-                    continue  # 0 <= h: exact, nothing to bound
-                base = ((e * 2 + kind) * n + j) * 2
-                ra[cnt], rb[cnt], rh[cnt], rc[cnt] = al / sc, be / sc, (hi - off) / sc, base
-                cnt += 1
-                ra[cnt], rb[cnt], rh[cnt], rc[cnt] = -al / sc, -be / sc, (off - lo) / sc, base + 1
-                cnt += 1
+        for r in range(R):
+            la, lb, off = A[p, r], Bq[p, r], C[p, r]
+            # value = la (y - x) B / (2 ds) + lb B (x or y) + off
+            if e == 0:
+                al, be = -la * w + lb * B, la * w
+            else:
+                al, be = -la * w, la * w + lb * B
+            sc = max(abs(al), abs(be))
+            if sc <= 0.0:
+                continue  # 0 <= h: exact, nothing to bound
+            base = (e * R + r) * 2
+            ra[cnt], rb[cnt], rh[cnt], rc[cnt] = al / sc, be / sc, (HI[p, r] - off) / sc, base
+            cnt += 1
+            ra[cnt], rb[cnt], rh[cnt], rc[cnt] = -al / sc, -be / sc, (off - LO[p, r]) / sc, base + 1
+            cnt += 1
     return cnt
 
 
@@ -148,12 +141,10 @@ def _lp(ra, rb, rh, cnt, order, hint, xlo, xhi, ylo, yhi, cx):  # pragma: no cov
 
 
 @njit(cache=True)
-def _build_rows(s, B, dq, ddq, acc, has_acc, M, C, G, tau, has_tau, RA, RB, RH, RC, CNT):  # pragma: no cover
-    """All stages' rows into the (K, R) arrays RA, RB, RH, RC (count per stage in CNT)."""
-    n = dq.shape[1]
+def _build_rows(s, B, A, Bq, C, LO, HI, RA, RB, RH, RC, CNT):  # pragma: no cover - compiled
+    """All stages' rows into the (K, 4R) arrays RA, RB, RH, RC (count per stage in CNT)."""
     for k in range(s.shape[0] - 1):
-        CNT[k] = _stage_rows(k, n, s[k + 1] - s[k], B, dq, ddq, acc, has_acc, M, C, G, tau, has_tau,
-                             RA[k], RB[k], RH[k], RC[k])
+        CNT[k] = _stage_rows(k, s[k + 1] - s[k], B, A, Bq, C, LO, HI, RA[k], RB[k], RH[k], RC[k])
 
 
 @njit(cache=True)
@@ -221,25 +212,25 @@ def _reach(X, RA, RB, RH, RC, CNT, x0, xK, x, lo, hi, bind_back, bind_fwd, end_f
 
 
 class Stages:
-    """The rows of every interval (see the module docstring): RA, RB, RH (K, R) float, RC (K, R)
-    codes, CNT (K,) counts; X (K+1,) the scaled velocity bound at the grid points (1e9: none); s."""
+    """The rows of every interval (see the module docstring): RA, RB, RH (K, 4R) float, RC (K, 4R)
+    codes, CNT (K,) counts; X (K+1,) the scaled velocity bound at the grid points (1e9: none); s.
 
-    def __init__(self, s, B, dq, ddq, acc, M, C, G, tau, X) -> None:
-        K, n = len(s) - 1, dq.shape[1]
-        R = 8 * n
+    rows: the stacked row limits (:meth:`trajopt.Limits.rows`, A, Bq, C, lo, hi all (K+1, R)) or None.
+    """
+
+    def __init__(self, s, B, rows, X) -> None:
+        K = len(s) - 1
         self.s = np.ascontiguousarray(s, dtype=float)
         self.X = np.where(np.isfinite(X), X, _BIG).astype(float)
+        if rows is None:
+            A = Bq = C = LO = HI = np.zeros((K + 1, 0))
+        else:
+            A, Bq, C, LO, HI = (np.ascontiguousarray(x, dtype=float) for x in (rows.A, rows.Bq, rows.C, rows.lo, rows.hi))
+        R = 4 * A.shape[1]
         self.RA, self.RB, self.RH = np.empty((K, R)), np.empty((K, R)), np.empty((K, R))
         self.RC = np.empty((K, R), dtype=np.int64)
         self.CNT = np.empty(K, dtype=np.int64)
-        z2, zK = np.zeros((2, n)), np.zeros((1, n))
-        _build_rows(
-            self.s, float(B), np.ascontiguousarray(dq), np.ascontiguousarray(ddq),
-            z2 if acc is None else np.ascontiguousarray(acc, dtype=float), acc is not None,
-            zK if M is None else np.ascontiguousarray(M), zK if C is None else np.ascontiguousarray(C),
-            zK if G is None else np.ascontiguousarray(G), z2 if tau is None else np.ascontiguousarray(tau, dtype=float),
-            tau is not None, self.RA, self.RB, self.RH, self.RC, self.CNT,
-        )
+        _build_rows(self.s, float(B), A, Bq, C, LO, HI, self.RA, self.RB, self.RH, self.RC, self.CNT)
 
 
 def reach(stages: Stages, x0: float, xK: float, end_free: bool = False, X_end: float | None = None):

@@ -41,28 +41,23 @@ def solve_cvxpy(
     c = cp.Variable(K + 1)
     d = cp.Variable(K)
     cons = [b[0] == start_b, b[K] == end_b, b[1:K] >= 0, b[1:] - b[:-1] == 2 * cp.multiply(ds, a)]
-    bmax, _ = velocity_caps(pd.dq, limits.velocity, vel_points, start_b, end_b)  # interior checks folded in
+    bmax, _ = velocity_caps(limits.speed_bound(pd.q, pd.dq), vel_points, start_b, end_b)  # interior checks folded in
     fin = np.isfinite(bmax)
     fin[[0, K]] = False  # the boundary speeds are checked before solving
     if fin.any():
         cons.append(b[fin] <= bmax[fin])
     # both ends of each interval: point k with (a_k, b_k), point k+1 with (a_k, b_{k+1});
-    # optionally the midpoint with (a_k, (b_k + b_{k+1}) / 2)
-    ends = [(pd, np.arange(K), b[:-1]), (pd, np.arange(1, K + 1), b[1:])]
+    # optionally the midpoint with (a_k, (b_k + b_{k+1}) / 2); every row limit's rows lo <= A a + Bq b + C <= hi
+    grid_rows, _ = limits.rows(pd)
+    ends = [(grid_rows, np.arange(K), b[:-1]), (grid_rows, np.arange(1, K + 1), b[1:])]
     if pd_mid is not None:
-        ends.append((pd_mid, np.arange(K), (b[:-1] + b[1:]) / 2))
-
-    def two_sided(src, p, bb, lin_a, lin_b, off, lim):
-        lo, hi = lim
-        for i in range(n):
-            expr = cp.multiply(lin_a[p, i], a) + cp.multiply(lin_b[p, i], bb) + off[p, i]
-            cons.extend([expr <= hi[i], expr >= lo[i]])
-
-    for src, p, bb in ends:
-        if limits.acceleration is not None:
-            two_sided(src, p, bb, src.dq, src.ddq, np.zeros_like(src.dq), limits.acceleration)
-        if limits.torque is not None and src.m is not None:
-            two_sided(src, p, bb, src.m, src.c, src.g, limits.torque)
+        ends.append((limits.rows(pd_mid)[0], np.arange(K), (b[:-1] + b[1:]) / 2))
+    for lim, p, bb in ends:
+        if lim is None:
+            continue
+        for r in range(lim.A.shape[1]):
+            expr = cp.multiply(lim.A[p, r], a) + cp.multiply(lim.Bq[p, r], bb) + lim.C[p, r]
+            cons.extend([expr <= lim.hi[p, r], expr >= lim.lo[p, r]])
     # c_k <= sqrt(b_k):  ||(2 c_k, b_k - 1)|| <= b_k + 1 at interior points; c fixed at the ends
     cons += [c[0] == np.sqrt(start_b), c[K] == np.sqrt(end_b)]
     bi, ci = b[1:K], c[1:K]
@@ -74,7 +69,7 @@ def solve_cvxpy(
         tscale = limits.torque_scale()
         tscale = np.ones(n) if tscale is None else tscale
         w = 2 * np.sqrt(gamma / 2) / tscale
-        for src, p, bb in ends[:2]:
+        for p, bb in ((np.arange(K), b[:-1]), (np.arange(1, K + 1), b[1:])):
             for i in range(n):
                 tau = cp.multiply(pd.m[p, i], a) + cp.multiply(pd.c[p, i], bb) + pd.g[p, i]
                 rows.append(w[i] * tau)

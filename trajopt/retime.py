@@ -14,8 +14,9 @@ from .limits import Limits
 from .path import Path
 from .grid import DEFAULT_GRID, auto_grid, limit_excess, make_grid
 from .grid import refine as _refine
-from .socp import KIND_NAMES, Socp, build_socp, max_boundary_speed, solve_socp
-from .velocity import velocity_bound, velocity_points
+from .constraints import row_label
+from .socp import Socp, build_socp, max_boundary_speed, solve_socp
+from .velocity import velocity_points
 from .trajectory import Trajectory
 
 __all__ = ["retime", "make_grid", "DEFAULT_GRID", "MAX_REFINEMENTS"]
@@ -37,47 +38,53 @@ def _speed(name: str, v: float) -> float:
     return v
 
 
-def _check_gravity(pd: PathDynamics, limits: Limits) -> None:
-    """Raise if the gravity torque alone violates a torque limit at some grid point."""
-    if limits.torque is None or pd.g is None:
-        return
-    lo, hi = limits.torque
-    over = (pd.g > hi[None, :]) | (pd.g < lo[None, :])
-    if over.any():
-        k, j = (int(x) for x in np.argwhere(over)[0])
-        bound = hi[j] if pd.g[k, j] > hi[j] else lo[j]
-        nk = int(over[:, j].sum())
+def _check_rest(pd: PathDynamics, limits: Limits) -> None:
+    """Raise if a row limit is violated at rest (s' = s'' = 0: its offset C alone, e.g. the gravity
+    torque) at some grid point: no speed profile can meet it there."""
+    for c in limits.row_limits():
+        if c.needs_dynamics and pd.m is None:
+            continue
+        r = c.rows(pd)
+        lo, hi = np.broadcast_to(r.lo, r.C.shape), np.broadcast_to(r.hi, r.C.shape)
+        over = (r.C > hi) | (r.C < lo)
+        if not over.any():
+            continue
+        k, i = (int(x) for x in np.argwhere(over)[0])
+        bound = hi[k, i] if r.C[k, i] > hi[k, i] else lo[k, i]
+        nk = int(over[:, i].sum())
+        j = int(c.joints[i])
+        what = (c.rest_name or f"{c.name} at rest") + (f" of joint {j + 1}" if j >= 0 else "")
         raise ValueError(
-            f"infeasible torque limits: gravity torque of joint {j + 1} is {pd.g[k, j]:.6g} N m at "
-            f"s = {pd.s[k]:.4g} (grid index {k}), beyond its limit {bound:.6g} N m "
+            f"infeasible {c.name} limits: {what} is {r.C[k, i]:.6g} {c.unit} at "
+            f"s = {pd.s[k]:.4g} (grid index {k}), beyond its limit {bound:.6g} {c.unit} "
             f"({nk} of {len(pd.s)} grid points); the arm cannot even hold still there"
         )
 
 
 def _check_boundary_speed(pd: PathDynamics, limits: Limits, start_b: float, end_b: float) -> None:
-    bmax, joint = velocity_bound(pd.dq, limits.velocity)
+    bmax, row = limits.speed_bound(pd.q, pd.dq)
+    names = limits.speed_rows()
     for name, idx, bb in (("start_speed", 0, start_b), ("end_speed", len(pd.s) - 1, end_b)):
         if bb > bmax[idx] * (1 + 1e-9):
             raise ValueError(
-                f"{name} s' = {np.sqrt(bb):.6g} 1/s exceeds the velocity limit of joint "
-                f"{joint[idx] + 1} at s = {pd.s[idx]:g} (grid index {idx}): at most s' = "
-                f"{np.sqrt(bmax[idx]):.6g} 1/s there"
+                f"{name} s' = {np.sqrt(bb):.6g} 1/s exceeds the {row_label(*names[row[idx]])} at s = {pd.s[idx]:g} "
+                f"(grid index {idx}): at most s' = {np.sqrt(bmax[idx]):.6g} 1/s there"
             )
 
 
 def _binding(prob: Socp, x_b: NDArray, s: NDArray, near: int) -> str:
-    """Describe the active acceleration/torque row closest to grid index `near` in an LP solution."""
+    """Describe the active row closest to grid index `near` in an LP solution."""
     m = prob.n_zero + prob.n_nonneg
     slack = prob.h[prob.n_zero : m] - prob.A[prob.n_zero : m, : prob.K + 1] @ (x_b / prob.B)
-    active = np.flatnonzero((slack < 1e-5) & (prob.rows_kind >= 1))
+    active = np.flatnonzero(slack < 1e-5)
     if active.size == 0:
         return ""
     r = active[np.argmin(np.abs(prob.rows_point[active] - near))]
     k = int(prob.rows_point[r])
     side = "upper" if prob.rows_side[r] > 0 else "lower"
     return (
-        f"; the binding constraint is the {side} {KIND_NAMES[int(prob.rows_kind[r])]} limit of joint "
-        f"{int(prob.rows_joint[r]) + 1} at s = {s[k]:.4g} (grid index {k})"
+        f"; the binding constraint is the {side} {row_label(*prob.labels[int(prob.rows_label[r])])} "
+        f"at s = {s[k]:.4g} (grid index {k})"
     )
 
 
@@ -98,14 +105,13 @@ def _diagnose(prob: Socp, pd: PathDynamics, status: str, start_b: float, end_b: 
     return f"retiming is infeasible (solver status {status})"
 
 
-def _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midpoints) -> tuple[Path, float, str]:
-    """Validate retime's arguments; returns (path, gamma, the method to use)."""
+def _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midpoints) -> tuple[Path, Limits, float, str]:
+    """Validate retime's arguments; returns (path, limits, gamma, the method to use)."""
     if not isinstance(path, Path):
         path = Path(path)
-    if not isinstance(limits, Limits):
-        raise ValueError(f"limits must be a trajopt.Limits, got {type(limits).__name__}")
+    limits = Limits.of(limits)
     limits.check_dof(path.n_dof)
-    if limits.velocity is None and limits.acceleration is None and limits.torque is None:
+    if not limits.constraints:
         raise ValueError("retime needs at least one of velocity, acceleration or torque limits")
     try:
         gamma = float(gamma)
@@ -113,8 +119,9 @@ def _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midp
         raise ValueError(f"gamma must be a number >= 0, got {gamma!r}") from None
     if not (np.isfinite(gamma) and gamma >= 0):
         raise ValueError(f"gamma must be finite and >= 0, got {gamma}")
-    if inverse_dynamics is None and limits.torque is not None:
-        raise ValueError("torque limits need inverse_dynamics(q, qd, qdd) -> tau")
+    if inverse_dynamics is None and limits.needs_dynamics:
+        names = sorted({c.name for c in limits.constraints if c.needs_dynamics})
+        raise ValueError(f"{' and '.join(names)} limits need inverse_dynamics(q, qd, qdd) -> tau")
     if inverse_dynamics is None and gamma > 0:
         raise ValueError("gamma > 0 needs inverse_dynamics (the energy term uses torques)")
     if solver not in ("clarabel", "cvxpy"):
@@ -128,7 +135,7 @@ def _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midp
                          "and the default solver")
     if method == "auto":
         method = "fast" if gamma == 0 and midpoints is not True and solver == "clarabel" else "socp"
-    return path, gamma, method
+    return path, limits, gamma, method
 
 
 def retime(
@@ -152,7 +159,8 @@ def retime(
     Parameters
     ----------
     path: a :class:`Path`, or an (N, n) array of states (rad) that is fitted with ``Path(states)``.
-    limits: :class:`Limits`; at least one of velocity, acceleration, torque.
+    limits: :class:`Limits` (at least one limit), or a list of limit objects
+        (:mod:`trajopt.constraints`).
     inverse_dynamics: ``f(q, qd, qdd) -> tau`` (rad, rad/s, rad/s^2 -> N m); per-state (n,) or
         batched (N, n) (see :mod:`trajopt.dynamics`; `batched` forces either). A batched one is
         called once per solve for all grid points (and once per refinement check). Needed for
@@ -193,7 +201,7 @@ def retime(
     RuntimeError: the solver failed for another reason (status in the message).
     """
     t0 = time.perf_counter()
-    path, gamma, method = _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midpoints)
+    path, limits, gamma, method = _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midpoints)
     start_b = _speed("start_speed", start_speed) ** 2
     end_b = _speed("end_speed", end_speed) ** 2
     if not (isinstance(tolerance, (int, float)) and 0 < tolerance < 1):
@@ -243,9 +251,9 @@ def _solve_on(path: Path, s: NDArray, *, limits: Limits, inverse_dynamics, gamma
               end_b: float, method: str, solver: str, batched, midpoints, settings: dict, t0: float) -> Trajectory:
     """One solve on grid `s` with the chosen method; returns the Trajectory."""
     pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
-    _check_gravity(pd, limits)
+    _check_rest(pd, limits)
     _check_boundary_speed(pd, limits, start_b, end_b)
-    vel_points = velocity_points(path, s, limits.velocity, dq=pd.dq, ddq=pd.ddq) if midpoints else None
+    vel_points = velocity_points(path, s, limits, q=pd.q, dq=pd.dq, ddq=pd.ddq) if midpoints else None
     info = dict(gamma=gamma, inverse_dynamics=inverse_dynamics, batched=batched)
     if method == "fast":
         from .fast import solve_fast
@@ -256,8 +264,8 @@ def _solve_on(path: Path, s: NDArray, *, limits: Limits, inverse_dynamics, gamma
                                        setup_time=setup, iterations=0, objective=float("nan"),
                                        solver="reachability", method="fast", **info)
     pd_mid = None
-    if midpoints is True and (limits.acceleration is not None or limits.torque is not None):
-        id_mid = inverse_dynamics if limits.torque is not None else None
+    if midpoints is True and limits.row_limits():
+        id_mid = inverse_dynamics if limits.needs_dynamics else None
         pd_mid = path_dynamics(path, 0.5 * (s[:-1] + s[1:]), id_mid, batched=batched)
     prob = build_socp(pd, limits, gamma, start_b, end_b, pd_mid, vel_points)
     setup = time.perf_counter() - t0

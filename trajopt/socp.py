@@ -29,17 +29,15 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from .constraints import Rows
 from .dynamics import PathDynamics
 from .limits import Limits
 from .velocity import VelocityPoints, velocity_bound, velocity_caps, velocity_points
 
 __all__ = [
     "VelocityPoints", "velocity_points", "Socp", "build_socp", "solve_socp", "max_boundary_speed",
-    "SolveResult", "KIND_NAMES", "velocity_bound", "FAST_SETTINGS",
+    "SolveResult", "velocity_bound", "FAST_SETTINGS",
 ]
-
-KIND_VELOCITY, KIND_ACCELERATION, KIND_TORQUE = 1, 2, 3
-KIND_NAMES = {KIND_VELOCITY: "velocity", KIND_ACCELERATION: "acceleration", KIND_TORQUE: "torque"}
 
 
 @dataclass
@@ -47,8 +45,9 @@ class Socp:
     """The assembled conic problem plus the metadata needed to read the solution back.
 
     Variable layout x = [x_b (K+1), x_c (K+1), x_d (K)]. `rows_*` describe the nonnegative-cone
-    rows: kind (KIND_*), joint (0-based, -1 if none), grid index of the point where the row is
-    evaluated (the interval's start for midpoints), its s value, side (+1 upper, -1 lower).
+    rows: label (index into `labels`, the (kind, joint 0-based or -1) of every speed row and then of
+    every row limit's row), grid index of the point where the row is evaluated (the interval's start
+    for midpoints), its s value, side (+1 upper, -1 lower).
     """
 
     P: sp.csc_matrix
@@ -60,8 +59,8 @@ class Socp:
     n_nonneg: int
     K: int
     B: float
-    rows_kind: NDArray[np.int64]
-    rows_joint: NDArray[np.int64]
+    labels: list
+    rows_label: NDArray[np.int64]
     rows_point: NDArray[np.int64]
     rows_s: NDArray[np.float64]
     rows_side: NDArray[np.int64]
@@ -86,18 +85,15 @@ class SolveResult:
     x: NDArray[np.float64]
 
 
-def _scale_estimate(pd: PathDynamics, limits: Limits, bmax: NDArray[np.float64]) -> float:
-    """Order of magnitude of s'^2 on this path, from whichever limits are given."""
+def _scale_estimate(pd: PathDynamics, rows: Optional[Rows], bmax: NDArray[np.float64]) -> float:
+    """Order of magnitude of s'^2 on this path, from whichever limits are given: the median over the
+    grid of the smallest of the speed bound and, per row lo <= A a + Bq b + C <= hi, the room left at
+    rest over |A| + |Bq|."""
     cand = [bmax]
-    if limits.acceleration is not None:
-        am = np.min(np.abs(limits.acceleration), axis=0)
+    if rows is not None and rows.A.shape[1]:
+        room = np.maximum(np.minimum(rows.hi - rows.C, rows.C - rows.lo), 1e-3 * (rows.hi - rows.lo))
         with np.errstate(divide="ignore"):
-            cand.append(np.min(am / (np.abs(pd.dq) + np.abs(pd.ddq)), axis=1))
-    if limits.torque is not None and pd.m is not None:
-        lo, hi = limits.torque
-        room = np.maximum(np.minimum(hi - pd.g, pd.g - lo), 1e-3 * (hi - lo))
-        with np.errstate(divide="ignore"):
-            cand.append(np.min(room / (np.abs(pd.m) + np.abs(pd.c)), axis=1))
+            cand.append(np.min(room / (np.abs(rows.A) + np.abs(rows.Bq)), axis=1))
     est = np.min(np.vstack(cand), axis=0)
     est = est[np.isfinite(est) & (est > 0)]
     if est.size == 0:
@@ -208,17 +204,17 @@ class _Rows:
         self.cols: list = []
         self.vals: list = []
         self.h: list = []
-        self.meta: dict[str, list] = {"kind": [], "joint": [], "point": [], "s": [], "side": []}
+        self.meta: dict[str, list] = {"label": [], "point": [], "s": [], "side": []}
 
-    def add(self, k: NDArray, ck: NDArray, ck1: Optional[NDArray], h: NDArray, kind,
-            joint: NDArray, point: NDArray, sval: NDArray, side: NDArray) -> None:
+    def add(self, k: NDArray, ck: NDArray, ck1: Optional[NDArray], h: NDArray, label: NDArray,
+            point: NDArray, sval: NDArray, side: NDArray) -> None:
         nr = len(k)
         rr = self.r + np.arange(nr)
         self.rows.append(rr); self.cols.append(k); self.vals.append(ck)
         if ck1 is not None:
             self.rows.append(rr); self.cols.append(k + 1); self.vals.append(ck1)
         self.h.append(h)
-        for key, v in (("kind", kind), ("joint", joint), ("point", point), ("s", sval), ("side", side)):
+        for key, v in (("label", label), ("point", point), ("s", sval), ("side", side)):
             self.meta[key].append(np.broadcast_to(np.asarray(v), (nr,)))
         self.r += nr
 
@@ -246,8 +242,11 @@ def build_socp(
     K = len(s) - 1
     n = pd.dq.shape[1]
     ds = np.diff(s)
-    bmax, vj = velocity_caps(pd.dq, limits.velocity, vel_points, start_b, end_b)
-    B = _scale_estimate(pd, limits, bmax)
+    bmax, vj = velocity_caps(limits.speed_bound(pd.q, pd.dq), vel_points, start_b, end_b)
+    rows_pd, names = limits.rows(pd)
+    speed_rows = limits.speed_rows()
+    labels = speed_rows + names
+    B = _scale_estimate(pd, rows_pd, bmax)
     iB, iC, iD = 0, K + 1, 2 * K + 2
     nv = 3 * K + 2
     kk = np.arange(K)
@@ -264,43 +263,44 @@ def build_socp(
     # (x_b >= 0 needs no rows: the cone x_c^2 <= x_b below implies it)
     # velocity at grid points: x_b,k <= bmax_k / B (normalised), only where bounded
     fin = k1[np.isfinite(bmax[k1])]
-    rows.add(fin, B / bmax[fin], None, np.ones(fin.size), KIND_VELOCITY, vj[fin], fin, s[fin], np.ones(fin.size, dtype=np.int64))
+    rows.add(fin, B / bmax[fin], None, np.ones(fin.size), vj[fin], fin, s[fin], np.ones(fin.size, dtype=np.int64))
 
     # Rows on interval k couple only (x_k, x_{k+1}): collect them as (K, R) arrays
     #   alpha x_k + beta x_{k+1} <= h,  normalised by the bound magnitude,
     # drop those redundant within the interval's own polygon (see _redundant), then emit.
-    cand: dict[str, list] = {"alpha": [], "beta": [], "h": [], "kind": [], "joint": [], "point": [], "s": [], "side": []}
+    cand: dict[str, list] = {"alpha": [], "beta": [], "h": [], "label": [], "point": [], "s": [], "side": []}
 
-    def put(alpha, beta, h, kind, joint, point, sval, side) -> None:
-        for key, v in (("alpha", alpha), ("beta", beta), ("h", h), ("kind", np.full(alpha.shape, kind)),
-                       ("joint", joint), ("point", point), ("s", sval), ("side", np.full(alpha.shape, side))):
+    def put(alpha, beta, h, label, point, sval, side) -> None:
+        for key, v in (("alpha", alpha), ("beta", beta), ("h", h), ("label", label), ("point", point),
+                       ("s", sval), ("side", np.full(alpha.shape, side))):
             cand[key].append(np.broadcast_to(v, alpha.shape))
 
-    checks = [(0.0, pd, kk), (1.0, pd, kk + 1)]
+    if limits.needs_dynamics and pd.m is None:
+        raise ValueError("torque limits need inverse_dynamics")
+    nspeed = len(speed_rows)
+    checks = []  # (u, rows, their points' data, grid index of the points, label per row)
+    if rows_pd is not None:
+        lab = nspeed + np.arange(len(names))
+        checks += [(0.0, rows_pd, pd, kk, lab), (1.0, rows_pd, pd, kk + 1, lab)]
     if pd_mid is not None:
-        checks.append((0.5, pd_mid, kk))
+        mid_rows, mid_names = limits.rows(pd_mid)
+        if mid_rows is not None:
+            # the midpoints' rows are a subset of the grid's (those without dynamics when pd_mid has none)
+            checks.append((0.5, mid_rows, pd_mid, kk, nspeed + np.array([names.index(nm) for nm in mid_names])))
     B2ds = B / (2.0 * ds)
-    jj = np.arange(n)[None, :]
-    for u, src, p in checks:
-        blocks = []
-        if limits.acceleration is not None:
-            blocks.append((KIND_ACCELERATION, src.dq, src.ddq, None, limits.acceleration))
-        if limits.torque is not None and src.m is not None:
-            blocks.append((KIND_TORQUE, src.m, src.c, src.g, limits.torque))
-        elif limits.torque is not None and src is pd:
-            raise ValueError("torque limits need inverse_dynamics")
-        for kind, lin_a, lin_b, off, lim in blocks:
-            # value = lin_a (x_{k+1} - x_k) B / (2 ds) + lin_b B ((1 - u) x_k + u x_{k+1}) + off
-            la = lin_a[p] * B2ds[:, None]
-            lb = lin_b[p] * B
-            ck = -la + (1.0 - u) * lb
-            ck1 = la + u * lb
-            offv = 0.0 if off is None else off[p]
-            lo, hi = lim[0][None, :], lim[1][None, :]
-            sc = 1.0 / np.maximum(np.abs(lo), np.abs(hi))
-            pt, sv = p[:, None], src.s[p][:, None]
-            put(ck * sc, ck1 * sc, (hi - offv) * sc, kind, jj, pt, sv, 1)
-            put(-ck * sc, -ck1 * sc, (offv - lo) * sc, kind, jj, pt, sv, -1)
+    for u, src, at, p, lab in checks:
+        lab = lab[None, :]
+        # value = A (x_{k+1} - x_k) B / (2 ds) + Bq B ((1 - u) x_k + u x_{k+1}) + C
+        la = src.A[p] * B2ds[:, None]
+        lb = src.Bq[p] * B
+        ck = -la + (1.0 - u) * lb
+        ck1 = la + u * lb
+        offv = src.C[p]
+        lo, hi = src.lo[p], src.hi[p]
+        sc = 1.0 / np.maximum(np.abs(lo), np.abs(hi))
+        pt, sv = p[:, None], at.s[p][:, None]
+        put(ck * sc, ck1 * sc, (hi - offv) * sc, lab, pt, sv, 1)
+        put(-ck * sc, -ck1 * sc, (offv - lo) * sc, lab, pt, sv, -1)
     n_candidates = 0
     if cand["alpha"]:
         C = {key: np.concatenate(v, axis=1) for key, v in cand.items()}
@@ -308,8 +308,8 @@ def build_socp(
         xmax = np.where(np.isfinite(bmax), bmax / B, np.inf)
         keep = ~_redundant(C["alpha"], C["beta"], C["h"], xmax[:-1], xmax[1:]) if prune else np.ones(C["alpha"].shape, bool)
         kidx = np.broadcast_to(kk[:, None], keep.shape)[keep]
-        rows.add(kidx, C["alpha"][keep], C["beta"][keep], C["h"][keep], C["kind"][keep],
-                 C["joint"][keep], C["point"][keep], C["s"][keep], C["side"][keep])
+        rows.add(kidx, C["alpha"][keep], C["beta"][keep], C["h"][keep], C["label"][keep],
+                 C["point"][keep], C["s"][keep], C["side"][keep])
     n_nonneg = rows.r - n_zero
     r = rows.r
 
@@ -376,8 +376,8 @@ def build_socp(
         n_nonneg=n_nonneg,
         K=K,
         B=B,
-        rows_kind=meta["kind"],
-        rows_joint=meta["joint"],
+        labels=labels,
+        rows_label=meta["label"],
         rows_point=meta["point"],
         rows_s=meta["s"],
         rows_side=meta["side"],

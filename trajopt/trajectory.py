@@ -12,29 +12,9 @@ from numpy.typing import NDArray
 from .dynamics import InverseDynamics, batch_inverse_dynamics
 from .limits import Limits
 from .path import Path
+from .samples import Samples
 
-__all__ = ["Samples", "Trajectory"]
-
-
-@dataclass
-class Samples:
-    """A sampled trajectory: t (M,) s; q (M, n) rad; qd (M, n) rad/s; qdd (M, n) rad/s^2;
-    tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its time derivatives (or None)."""
-
-    t: NDArray[np.float64]
-    q: NDArray[np.float64]
-    qd: NDArray[np.float64]
-    qdd: NDArray[np.float64]
-    tau: Optional[NDArray[np.float64]] = None
-    s: Optional[NDArray[np.float64]] = None
-    sd: Optional[NDArray[np.float64]] = None
-    sdd: Optional[NDArray[np.float64]] = None
-
-    def save_csv(self, path: "str | os.PathLike") -> str:
-        """Write t,q..,qd..,qdd..[,tau..] to `path` atomically (see :mod:`trajopt.fileio`)."""
-        from .fileio import save_csv
-
-        return save_csv(self, path)
+__all__ = ["Samples", "Trajectory"]  # Samples is trajopt.samples.Samples, re-exported
 
 
 @dataclass
@@ -138,11 +118,9 @@ class Trajectory:
         return self.sample(dt).save_csv(path)
 
     def velocity_limit_curve(self, s: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
-        """Max s' allowed by the velocity limits at `s` (default: the grid); inf where unbounded."""
-        from .velocity import velocity_bound
-
+        """Max s' allowed by the speed limits at `s` (default: the grid); inf where unbounded."""
         s = self.s if s is None else np.asarray(s, dtype=float)
-        bmax, _ = velocity_bound(self.path.dq(s), self.limits.velocity)
+        bmax, _ = self.limits.speed_bound(self.path.q(s), self.path.dq(s))
         return np.sqrt(bmax)
 
     def __repr__(self) -> str:

@@ -1,5 +1,5 @@
-"""Velocity limits along a path: the largest s'^2 they allow at given s, and where to check them
-inside the grid intervals (s'^2 is linear in s on an interval, the bound is curved)."""
+"""Speed limits along a path: the largest s'^2 the joint velocity limits allow at given s, and where to
+check any speed limit inside the grid intervals (s'^2 is linear in s on an interval, the bound is curved)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["velocity_bound", "VelocityPoints", "velocity_points"]
+__all__ = ["velocity_bound", "VelocityPoints", "velocity_points", "velocity_caps"]
 
 
 def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -45,10 +45,12 @@ class VelocityPoints:
 
 
 def velocity_points(
-    path, s: NDArray[np.float64], vel: Optional[NDArray[np.float64]], rtol: float = 1e-3,
-    dq: Optional[NDArray[np.float64]] = None, ddq: Optional[NDArray[np.float64]] = None,
+    path, s: NDArray[np.float64], limits, rtol: float = 1e-3,
+    q: Optional[NDArray[np.float64]] = None, dq: Optional[NDArray[np.float64]] = None,
+    ddq: Optional[NDArray[np.float64]] = None,
 ) -> VelocityPoints:
-    """Where to check velocity inside the intervals of grid `s` (K+1,).
+    """Where to check the speed limits of `limits` (:class:`trajopt.Limits`, its
+    :meth:`~trajopt.Limits.speed_bound`) inside the intervals of grid `s` (K+1,).
 
     s'^2 is linear in s on an interval while the velocity bound bmax(s) = min_i v_i^2 / q'_i(s)^2
     is curved (mostly convex), so a profile meeting it at the interval ends can overshoot in
@@ -57,19 +59,21 @@ def velocity_points(
     interval lies in one spline piece). A candidate is kept where the chord of bmax between its
     neighbouring check points exceeds bmax there by more than `rtol` (relative), i.e. where a
     profile at the limit at the checked points would overshoot by more than that; extrema are
-    always kept. `dq`, `ddq`: q', q'' at `s` when already known. Returns a :class:`VelocityPoints`.
+    always kept. `q`, `dq`, `ddq`: q, q', q'' at `s` when already known. Returns a :class:`VelocityPoints`
+    (``joint`` there is the row of :meth:`trajopt.Limits.speed_rows` that sets the bound).
     """
     e = np.zeros(0, dtype=np.int64)
-    if vel is None:
+    if not limits.of_order(1):
         return VelocityPoints(e, np.zeros(0), np.zeros(0), np.zeros(0), e)
     K = len(s) - 1
     ds = np.diff(s)
     kk = np.arange(K)
     u = np.array([0.25, 0.5, 0.75])
     sv = s[:-1, None] + u[None, :] * ds[:, None]  # (K, 3)
-    bq, jq = velocity_bound(path.dq(sv.ravel()), vel)
+    flat = sv.ravel()
+    bq, jq = limits.speed_bound(path.q(flat), path.dq(flat))
     bq, jq = bq.reshape(K, 3), jq.reshape(K, 3)
-    be, _ = velocity_bound(path.dq(s) if dq is None else dq, vel)
+    be, _ = limits.speed_bound(path.q(s) if q is None else q, path.dq(s) if dq is None else dq)
     b0, b1 = be[:-1], be[1:]
     over = 1.0 + rtol
     with np.errstate(invalid="ignore"):
@@ -85,7 +89,7 @@ def velocity_points(
     d0, d1 = dd[k_pk, j_pk], dd[k_pk + 1, j_pk]
     u_pk = np.clip(d0 / (d0 - d1), 0.0, 1.0)
     s_pk = s[k_pk] + u_pk * ds[k_pk]
-    b_pk, j_pk2 = velocity_bound(path.dq(s_pk), vel)
+    b_pk, j_pk2 = limits.speed_bound(path.q(s_pk), path.dq(s_pk))
     fin = np.isfinite(b_pk) & (b_pk > 0)
     return VelocityPoints(
         k=np.concatenate([kk[ki], k_pk[fin]]),
@@ -97,15 +101,14 @@ def velocity_points(
 
 
 def velocity_caps(
-    dq: NDArray[np.float64],
-    vel: Optional[NDArray[np.float64]],
+    bound: tuple[NDArray[np.float64], NDArray[np.int64]],
     vp: Optional[VelocityPoints],
     start_b: float = 0.0,
     end_b: float = 0.0,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """The largest s'^2 at each grid point ((K+1,), 1/s^2) and the joint that sets it (0-based, -1:
-    none): the velocity bound there (:func:`velocity_bound` of ``dq`` (K+1, n)), lowered so that
-    every interior check of `vp` holds.
+    """The largest s'^2 at each grid point ((K+1,), 1/s^2) and the speed row that sets it (-1: none):
+    the speed bound there (`bound` = (bmax, row), :meth:`trajopt.Limits.speed_bound` at the grid),
+    lowered so that every interior check of `vp` holds.
 
     On interval k, s'^2 is linear, so at the check s_u it is (1 - u) b_k + u b_{k+1}. With the bounds
     at the two ends scaled by one factor lam = bmax(s_u) / ((1 - u) bmax_k + u bmax_{k+1}) (when
@@ -115,7 +118,7 @@ def velocity_caps(
     fixed boundary value (b_0 = start_b, b_K = end_b) leaves the whole check to the other end. An end
     without a bound (no joint moves there) gets bmax(s_u) itself.
     """
-    bmax, vj = velocity_bound(dq, vel)
+    bmax, vj = bound
     if vp is None or vp.k.size == 0:
         return bmax, vj
     K = len(bmax) - 1

@@ -1,4 +1,4 @@
-"""The trajectory CSV format (on the neutral ``cellio`` reader and writer).
+"""A sampled trajectory (:class:`Samples`) and its CSV format (on the neutral ``cellio`` reader and writer).
 
 CSV: one header line ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun]`` then one row per sample:
 time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques (N m, optional).
@@ -7,18 +7,36 @@ time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques 
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Union
+from dataclasses import dataclass
+from typing import Optional, Union
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cellio import CsvFileError, joint_header, read_csv, write_csv
 
-if TYPE_CHECKING:
-    from .trajectory import Samples
-
-__all__ = ["save_csv", "load_csv"]
+__all__ = ["Samples", "save_csv", "load_csv"]
 
 PathLike = Union[str, os.PathLike]
+
+
+@dataclass
+class Samples:
+    """A sampled trajectory: t (M,) s; q (M, n) rad; qd (M, n) rad/s; qdd (M, n) rad/s^2;
+    tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its time derivatives (or None)."""
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    tau: Optional[NDArray[np.float64]] = None
+    s: Optional[NDArray[np.float64]] = None
+    sd: Optional[NDArray[np.float64]] = None
+    sdd: Optional[NDArray[np.float64]] = None
+
+    def save_csv(self, path: "str | os.PathLike") -> str:
+        """Write t,q..,qd..,qdd..[,tau..] to `path` atomically (:func:`save_csv`); returns the path."""
+        return save_csv(self, path)
 
 
 def _header(n: int, with_tau: bool) -> list[str]:
@@ -26,7 +44,7 @@ def _header(n: int, with_tau: bool) -> list[str]:
     return cols + (joint_header("tau", n) if with_tau else [])
 
 
-def save_csv(samples: "Samples", path: PathLike) -> str:
+def save_csv(samples: Samples, path: PathLike) -> str:
     """Write `samples` as CSV (atomically); returns the path written."""
     n = samples.q.shape[1]
     cols = [samples.t[:, None], samples.q, samples.qd, samples.qdd]
@@ -35,15 +53,13 @@ def save_csv(samples: "Samples", path: PathLike) -> str:
     return write_csv(path, _header(n, samples.tau is not None), np.hstack(cols))
 
 
-def load_csv(path: PathLike) -> "Samples":
+def load_csv(path: PathLike) -> Samples:
     """Read a CSV written by :func:`save_csv`.
 
     Raises ``cellio.CsvFileError`` (a ValueError) naming the file and the (1-based) line for a bad
     header, a row with the wrong number of fields, a non-numeric or non-finite value, or times that
     decrease.
     """
-    from .trajectory import Samples
-
     table = read_csv(path, expected="t,q1,...,qd1,...,qdd1,...")
     ncol = len(table.header)
     n = None
