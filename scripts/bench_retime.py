@@ -2,10 +2,15 @@
 """Retiming speed and quality: trajopt's compiled reachability solver (method "fast") and its SOCP
 (Clarabel) beside toppra 0.6, on the same random path, grid and limits, for several grid sizes, with
 and without torque limits; the dynamics are the robot file's (``envs.Robot.inverse_dynamics``, compiled
-Newton-Euler) for all three. Prints a table and the cost per grid point, writes JSON.
+Newton-Euler) for all three. Prints a table and the cost per grid point, writes JSON. A second table times the public call
+``trajopt.retime(states, limits, ...)`` from the planner's states (path fit, grid, solve, and the
+sampled check and refinement when on) on planner-like paths (50-300 states, kinked: straight segments
+between random waypoints; smooth: sampled from a spline), beside its solver stage and toppra on the
+same spline and grid.
 
     python scripts/bench_retime.py [--grids 100 200 500 1000] [--repeat 7] [--robot irb140]
                                    [--torque-scales 1.0 0.3] [--gamma 0.1] [--seed 0] [--waypoints 6]
+                                   [--public-states 50 150 300] [--public-grids 200 1000] [--no-solver-table]
                                    [--out out/bench_retime.json]
 
 Times are medians over --repeat runs ("best": the fastest of them, for the fast method) of the whole call (path dynamics, problem build, solve; for toppra:
@@ -96,6 +101,37 @@ def one_row(path, lim, ID, grid, torque, gamma, repeat) -> dict:
     return row
 
 
+def planner_like(robot: Robot, states: int, kind: str, seed: int) -> np.ndarray:
+    """A planner-like path of `states` states: "kinked" runs straight between 6 random waypoints (states
+    spread by length, corners at the waypoints), "smooth" samples a spline through them."""
+    way = random_states(robot, 6, seed)
+    if kind == "smooth":
+        return Path(way).q(np.linspace(0.0, 1.0, states))
+    seg = np.linalg.norm(np.diff(way, axis=0), axis=1)
+    u = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
+    s = np.union1d(np.linspace(0.0, 1.0, states - len(way) + 2), u)
+    return np.column_stack([np.interp(s, u, way[:, j]) for j in range(way.shape[1])])
+
+
+def public_row(robot: Robot, n_states: int, kind: str, N: int, torque: bool, repeat: int, seed: int) -> dict:
+    """Time the public call (no refinement, and the default refinement) on one planner-like path, beside
+    its solver stage and toppra on the same spline and grid."""
+    states = planner_like(robot, n_states, kind, seed)
+    ID = robot.inverse_dynamics if torque else None
+    lim = Limits(velocity=robot.max_velocity, acceleration=robot.max_acceleration,
+                 torque=robot.max_torque if torque else None)
+    plain_ms, plain_best, traj = median_ms(lambda: retime(states, lim, ID, grid=N, refine=False), repeat, best=True)
+    ref_ms, ref_best, refined = median_ms(lambda: retime(states, lim, ID, grid=N), repeat, best=True)
+    top_ms, top_best, jt = median_ms(lambda: toppra_retime(traj.path, lim, traj.s, ID), repeat, best=True)
+    return dict(states=n_states, path=kind, N=N, limits="v+a+tau" if torque else "v+a", public_ms=plain_ms,
+                public_best_ms=plain_best, refined_ms=ref_ms, refined_best_ms=ref_best,
+                refined_points=len(refined.s), solver_ms=1e3 * traj.solve_time, toppra_ms=top_ms, toppra_best_ms=top_best,
+                toppra_over_public=top_ms / plain_ms, refined_over_public=ref_ms / plain_ms,
+                duration=traj.duration, refined_duration=refined.duration,
+                toppra_duration=None if jt is None else float(jt.duration),
+                violation=violations(refined.sample(1e-3, with_torque=False), lim, robot.inverse_dynamics))
+
+
 def slopes(rows: list[dict]) -> dict:
     """Least-squares line fast_ms = a + b * points per (limit set, torque scale): b in ms per 1000 points."""
     out = {}
@@ -127,6 +163,10 @@ def main() -> int:
     ap.add_argument("--gamma", type=float, default=0.1, help="time-energy weight for the 'socp gamma' column; 0: skip")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--waypoints", type=int, default=6)
+    ap.add_argument("--public-states", type=int, nargs="*", default=[50, 150, 300],
+                    help="states of the planner-like paths of the public-call table (none: skip it)")
+    ap.add_argument("--public-grids", type=int, nargs="+", default=[200, 1000])
+    ap.add_argument("--no-solver-table", action="store_true", help="only the public-call table")
     ap.add_argument("--out", default="out/bench_retime.json")
     args = ap.parse_args()
     if args.repeat < 1 or min(args.torque_scales) <= 0 or args.gamma < 0:
@@ -150,7 +190,7 @@ def main() -> int:
     print(f"{'N':>5} {'limits':<8}{'tau x':>6}{'fast ms':>9}{'best':>7}{'socp ms':>9}{'toppra ms':>10}{'speedup':>8}"
           f"{'gamma ms':>9}{'T fast':>9}{'T socp':>9}{'T toppra':>9}{'dT fast':>9}  worst v/a/tau fast | toppra")
     rows = []
-    for scale in args.torque_scales:
+    for scale in [] if args.no_solver_table else args.torque_scales:
         lim_va = Limits(velocity=robot.max_velocity, acceleration=robot.max_acceleration)
         lim_all = Limits(velocity=robot.max_velocity, acceleration=robot.max_acceleration,
                          torque=robot.max_torque * scale)
@@ -170,13 +210,30 @@ def main() -> int:
     for name, fit in lines.items():
         print(f"cost per grid point, {name}: {fit['ms_per_1000_points']:.3f} ms per 1000 points "
               f"+ {fit['intercept_ms']:.3f} ms (r^2 {fit['r2']:.4f})")
+    public = []
+    if args.public_states:
+        print(f"\nthe public call trajopt.retime(states, limits, grid=N) from the planner's states, median of {args.repeat} "
+              f"(best); refined: the default refine=True; toppra on the same spline and grid")
+        print(f"{'states':>6} {'path':<7}{'N':>5} {'limits':<8}{'public ms':>10}{'best':>7}{'solver':>8}{'refined':>9}"
+              f"{'best':>7}{'points':>7}{'toppra':>8}{'toppra/pub':>11}{'ref/pub':>8}  worst v/a/tau (refined)")
+    for n_states in args.public_states:
+        for kind in ("smooth", "kinked"):
+            for N in args.public_grids:
+                for torque in (False, True):
+                    row = public_row(robot, n_states, kind, N, torque, args.repeat, args.seed)
+                    public.append(row)
+                    print(f"{n_states:>6} {kind:<7}{N:>5} {row['limits']:<8}{row['public_ms']:>10.3f}"
+                          f"{row['public_best_ms']:>7.3f}{row['solver_ms']:>8.3f}{row['refined_ms']:>9.3f}"
+                          f"{row['refined_best_ms']:>7.3f}{row['refined_points']:>7}{row['toppra_ms']:>8.2f}"
+                          f"{row['toppra_over_public']:>11.1f}{row['refined_over_public']:>8.2f}  {fmt(row['violation'])}",
+                          flush=True)
     write_json(args.out, dict(
         robot=robot.name, dynamics="envs.Robot.inverse_dynamics (compiled recursive Newton-Euler)",
         seed=args.seed, waypoints=args.waypoints, repeat=args.repeat, gamma=args.gamma,
         path_length_rad=path.length, spline_max_deviation_rad=path.max_deviation,
         toppra="0.6 TOPPRA, ParametrizeConstAccel, default constraint discretisation, same grid and spline",
         machine=dict(python=platform.python_version(), cpu_count=os.cpu_count(), platform=platform.platform()),
-        rows=rows, slopes=lines,
+        rows=rows, slopes=lines, public=public,
     ))
     print(f"wrote {args.out}")
     return 0

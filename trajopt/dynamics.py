@@ -95,7 +95,7 @@ def path_dynamics(
     Three inverse-dynamics evaluations per grid point, stacked into one (3(K+1), n) batch:
     g = ID(q, 0, 0), m = ID(q, 0, q') - g, c = ID(q, q', q'') - g.
     """
-    q, dq, ddq = path.q(s), path.dq(s), path.ddq(s)
+    q, dq, ddq = path.derivatives(s, 2)
     if inverse_dynamics is None:
         return PathDynamics(s, q, dq, ddq, None, None, None)
     z = np.zeros_like(q)

@@ -8,7 +8,7 @@ so a grid coarser than the path overshoots them. Every grid here therefore conta
 geometrically (the motion starts and ends slowly), and more points where the path turns. After a
 solve, :func:`limit_excess` samples every interval at 7 interior points and at any knot inside it,
 and :func:`refine` splits the intervals where a limit is exceeded by more than the tolerance (at
-their knots, else in half).
+their knots, else into as many pieces as :func:`split_pieces` expects to bring the excess down).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from .path import Path
     from .trajectory import Trajectory
 
-__all__ = ["DEFAULT_GRID", "END_LEVELS", "make_grid", "min_points", "auto_grid", "limit_excess", "refine", "Excess"]
+__all__ = ["DEFAULT_GRID", "END_LEVELS", "make_grid", "min_points", "auto_grid", "limit_excess", "refine", "split_pieces", "Excess"]
 
 #: points of the automatic grid along a smooth path (more where the path has many states or turns)
 DEFAULT_GRID = 200
@@ -41,11 +41,14 @@ def _with_ends(s: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _fill(knots: NDArray[np.float64], pieces: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Knots with knot interval j cut into pieces[j] equal parts."""
-    parts = [knots[:1]]
-    for j, m in enumerate(pieces):
-        parts.append(np.linspace(knots[j], knots[j + 1], int(m) + 1)[1:])
-    return np.concatenate(parts)
+    """Knots with knot interval j cut into pieces[j] equal parts (each knot kept exactly)."""
+    pieces = np.asarray(pieces, dtype=np.int64)
+    j = np.repeat(np.arange(len(pieces)), pieces)
+    first = np.cumsum(pieces) - pieces  # index of each interval's first new point
+    i = np.arange(1, j.size + 1) - np.repeat(first, pieces)  # 1..pieces[j]
+    pts = knots[j] + (knots[j + 1] - knots[j]) * (i / pieces[j])
+    pts[first + pieces - 1] = knots[1:]
+    return np.concatenate([knots[:1], pts])
 
 
 def min_points(knots: NDArray[np.float64]) -> int:
@@ -96,13 +99,17 @@ def make_grid(grid: Union[int, ArrayLike, None], knots: Optional[NDArray[np.floa
 def auto_grid(path: "Path") -> NDArray[np.float64]:
     """The automatic grid of `path`: its knots, each knot interval of length h cut into at least
     ceil(h DEFAULT_GRID) pieces and into pieces over which the direction of q'(s) turns by at most
-    MAX_TURN rad (bounded by h max |q''| / |q'| at the piece's ends), plus the end points."""
+    MAX_TURN rad, plus the end points. The turn of an interval is estimated by h max |q''| / |q'| at
+    its ends, and is at most 2 pi (q' of a cubic piece is a quadratic curve, whose direction sweeps less
+    than a full turn): where q' vanishes (a cusp, the path going out and back through a state) the
+    estimate is infinite and the bound holds, so a piece there gets ceil(2 pi / MAX_TURN) points."""
     k = path.knots
-    d1, d2 = path.dq(k), path.ddq(k)
-    speed = np.maximum(np.linalg.norm(d1, axis=1), 1e-12 * path.length)
-    curv = np.linalg.norm(d2, axis=1) / speed
+    _, d1, d2 = path.derivatives(k, 2)
+    speed = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        curv = np.where(speed > 0, np.linalg.norm(d2, axis=1) / speed, np.inf)
     h = np.diff(k)
-    turn = h * np.maximum(curv[:-1], curv[1:])
+    turn = np.minimum(h * np.maximum(curv[:-1], curv[1:]), 2.0 * np.pi)
     pieces = np.maximum(np.ceil(h * DEFAULT_GRID), np.ceil(turn / MAX_TURN)).astype(np.int64)
     return _with_ends(_fill(k, np.maximum(pieces, 1)))
 
@@ -168,7 +175,7 @@ def sample_evaluation(traj: "Trajectory", sp: NDArray[np.float64], sd: NDArray[n
     from .dynamics import batch_inverse_dynamics, path_dynamics
 
     path = traj.path
-    q, dq, ddq = path.q(sp), path.dq(sp), path.ddq(sp)
+    q, dq, ddq = path.derivatives(sp, 2)
     qd = dq * sd[:, None]
     qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
     idf = traj.inverse_dynamics
@@ -189,9 +196,14 @@ def _inner_knots(s: NDArray[np.float64], knots: NDArray[np.float64]) -> NDArray[
     return knots[np.abs(s[i] - knots) > 1e-15]
 
 
-def refine(s: NDArray[np.float64], bad: NDArray[np.bool_], knots: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
+#: at most this many pieces per interval in one refinement round
+MAX_SPLIT = 16
+
+
+def refine(s: NDArray[np.float64], bad: NDArray[np.bool_], knots: Optional[NDArray[np.float64]] = None,
+           pieces: Optional[NDArray[np.int64]] = None) -> NDArray[np.float64]:
     """`s` with the intervals marked in `bad` (K,) split: at the spline knots inside them if there
-    are any (where q''' jumps), else halved."""
+    are any (where q\'\'\' jumps), else into `pieces` (K,) equal parts (default 2: halved)."""
     new = []
     if knots is not None:
         inner = _inner_knots(s, knots)
@@ -200,5 +212,17 @@ def refine(s: NDArray[np.float64], bad: NDArray[np.bool_], knots: Optional[NDArr
         has_knot = np.zeros(len(s) - 1, dtype=bool)
         has_knot[k] = True
         bad = bad & ~has_knot
-    new.append(0.5 * (s[:-1] + s[1:])[bad])
+    idx = np.flatnonzero(bad)
+    m = np.full(idx.size, 2, dtype=np.int64) if pieces is None else np.clip(pieces[idx], 2, MAX_SPLIT)
+    j = np.repeat(idx, m - 1)
+    u = (np.arange(j.size) - np.repeat(np.cumsum(m - 1) - (m - 1), m - 1) + 1) / np.repeat(m, m - 1)
+    new.append(s[j] + u * (s[j + 1] - s[j]))
     return np.unique(np.concatenate([s, *new]))
+
+
+def split_pieces(ratio: NDArray[np.float64], target: float) -> NDArray[np.int64]:
+    """Pieces per interval so that an excess `ratio` - 1 (K,) falls below `target` (relative): the
+    excess between the points where the limits hold grows with the square of the interval's length, so
+    m = ceil(sqrt(excess / target)), 2..MAX_SPLIT."""
+    excess = np.maximum(ratio - 1.0, 0.0)
+    return np.clip(np.ceil(np.sqrt(excess / target)), 2, MAX_SPLIT).astype(np.int64)

@@ -16,6 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
+from .spline import evaluate, fit_cubic
+
 __all__ = ["Path"]
 
 BoundaryCondition = Literal["tangent", "natural", "not-a-knot"]
@@ -50,6 +52,9 @@ def _drop_short_segments(states: NDArray[np.float64], min_segment: float) -> NDA
     The first and last states are always kept exactly: when the last state is too close to the
     previous kept one, that one is dropped instead.
     """
+    step = np.sqrt(np.sum(np.diff(states, axis=0) ** 2, axis=1))
+    if np.all(step > min_segment):
+        return states  # every state is far enough from its predecessor, which is kept
     kept = [0]
     for i in range(1, len(states)):
         if np.linalg.norm(states[i] - states[kept[-1]]) > min_segment:
@@ -121,7 +126,7 @@ class Path:
             if not (np.isfinite(max_segment) and max_segment > 0):
                 raise ValueError(f"max_segment must be a positive number of radians, got {max_segment}")
             arr = _split_long_segments(arr, float(max_segment))
-        seg = np.linalg.norm(np.diff(arr, axis=0), axis=1)
+        seg = np.sqrt(np.sum(np.diff(arr, axis=0) ** 2, axis=1))
         length = float(seg.sum())
         if len(arr) < 2 or length <= min_segment or not np.all(seg > 0):
             raise ValueError(
@@ -133,9 +138,11 @@ class Path:
         if bc_type == "tangent":
             t0 = (arr[1] - arr[0]) / (knots[1] - knots[0])
             t1 = (arr[-1] - arr[-2]) / (knots[-1] - knots[-2])
-            bc = ((1, t0), (1, t1))
-        elif bc_type in ("natural", "not-a-knot"):
-            bc = bc_type
+            coef = fit_cubic(knots, arr, (t0, t1))
+        elif bc_type == "natural":
+            coef = fit_cubic(knots, arr)
+        elif bc_type == "not-a-knot":
+            coef = np.ascontiguousarray(CubicSpline(knots, arr, axis=0, bc_type=bc_type).c)
         else:
             raise ValueError(f"bc_type must be 'tangent', 'natural' or 'not-a-knot', got {bc_type!r}")
         self.states: NDArray[np.float64] = arr
@@ -143,21 +150,25 @@ class Path:
         self.length: float = length
         self.n_dof: int = arr.shape[1]
         self.bc_type: str = bc_type
-        self._spline = CubicSpline(knots, arr, axis=0, bc_type=bc)
-        self._d1 = self._spline.derivative(1)
-        self._d2 = self._spline.derivative(2)
-        self.max_deviation: float = self._deviation()
+        self._coef: NDArray[np.float64] = coef
+        self._max_deviation: Optional[float] = None
+
+    @property
+    def max_deviation(self) -> float:
+        """Max over s of ||q(s) - q_lin(s)||_2 (rad), q_lin the polyline at the same s (computed on first use)."""
+        if self._max_deviation is None:
+            self._max_deviation = self._deviation()
+        return self._max_deviation
 
     def _deviation(self, per_segment: int = 32) -> float:
         """Max Euclidean distance (rad) between the spline and the polyline at equal s."""
         u = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
         s = (self.knots[:-1, None] + np.diff(self.knots)[:, None] * u[None, :]).ravel()
-        lin = np.column_stack(
-            [np.interp(s, self.knots, self.states[:, j]) for j in range(self.n_dof)]
-        )
+        a, b = self.states[:-1], self.states[1:]
+        lin = (a[:, None, :] + u[None, :, None] * (b - a)[:, None, :]).reshape(-1, self.n_dof)
         if s.size == 0:
             return 0.0
-        return float(np.max(np.linalg.norm(self._spline(s) - lin, axis=1)))
+        return float(np.sqrt(np.max(np.sum((self.q(s) - lin) ** 2, axis=1))))
 
     @staticmethod
     def _s(s: ArrayLike) -> NDArray[np.float64]:
@@ -166,27 +177,39 @@ class Path:
             raise ValueError("path coordinate s must be finite")
         return np.clip(arr, 0.0, 1.0)
 
+    def derivatives(self, s: ArrayLike, order: int = 2) -> NDArray[np.float64]:
+        """q, q', q'', q''' up to `order` (0..3) at s in one compiled pass: (order + 1, K, n) for s of
+        shape (K,), (order + 1, n) for a scalar s (rad per unit s to the power of the derivative)."""
+        arr = self._s(s)
+        out = evaluate(self.knots, self._coef, arr, order)
+        return out[:, 0, :] if arr.ndim == 0 else out.reshape((order + 1,) + arr.shape + (self.n_dof,))
+
+    def _one(self, s: ArrayLike, order: int) -> NDArray[np.float64]:
+        arr = self._s(s)
+        out = evaluate(self.knots, self._coef, arr, order)[order]
+        return out[0] if arr.ndim == 0 else out.reshape(arr.shape + (self.n_dof,))
+
     def q(self, s: ArrayLike) -> NDArray[np.float64]:
         """Joint positions (rad): s of shape (K,) gives (K, n); a scalar s gives (n,)."""
-        return self._spline(self._s(s))
+        return self._one(s, 0)
 
     def dq(self, s: ArrayLike) -> NDArray[np.float64]:
         """First derivative q'(s) (rad per unit s), same shapes as :meth:`q`."""
-        return self._d1(self._s(s))
+        return self._one(s, 1)
 
     def ddq(self, s: ArrayLike) -> NDArray[np.float64]:
         """Second derivative q''(s) (rad per unit s squared), same shapes as :meth:`q`."""
-        return self._d2(self._s(s))
+        return self._one(s, 2)
+
+    def dddq(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Third derivative q'''(s) (rad per unit s cubed, constant on each piece), same shapes as :meth:`q`."""
+        return self._one(s, 3)
 
     def __call__(self, s: ArrayLike, order: int = 0) -> NDArray[np.float64]:
-        """q(s) for order 0, q'(s) for 1, q''(s) for 2 (toppra's path protocol)."""
-        if order == 0:
-            return self.q(s)
-        if order == 1:
-            return self.dq(s)
-        if order == 2:
-            return self.ddq(s)
-        raise ValueError(f"order must be 0, 1 or 2, got {order}")
+        """q(s) for order 0, q'(s) for 1, q''(s) for 2, q'''(s) for 3 (toppra's path protocol)."""
+        if order not in (0, 1, 2, 3):
+            raise ValueError(f"order must be 0, 1, 2 or 3, got {order}")
+        return self._one(s, order)
 
     def __repr__(self) -> str:
         return (

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from .dynamics import InverseDynamics, PathDynamics, path_dynamics
 from .limits import Limits
 from .path import Path
-from .grid import DEFAULT_GRID, auto_grid, limit_excess, make_grid
+from .grid import DEFAULT_GRID, auto_grid, limit_excess, make_grid, split_pieces
 from .grid import refine as _refine
 from .constraints import row_label
 from .socp import Socp, build_socp, max_boundary_speed, solve_socp
@@ -176,8 +176,9 @@ def retime(
     method: "auto" (default): "fast" for gamma = 0, else "socp". "fast": the compiled reachability
         solver (:mod:`trajopt.reachability`), time-optimal on the SOCP's discretisation; "socp":
         the SOCP (Clarabel, or cvxpy with solver="cvxpy").
-    refine: after each solve, sample every interval (:func:`trajopt.grid.limit_excess`) and halve
-        those where a limit is exceeded by more than 0.4 `tolerance`, then solve again, until none is
+    refine: after each solve, sample every interval (:func:`trajopt.grid.limit_excess`) and split
+        those where a limit is exceeded by more than 0.4 `tolerance` (at their knots, else into pieces
+        expected to bring the excess under 0.2 `tolerance`), then solve again, until none is
         (at most MAX_REFINEMENTS rounds; a RuntimeWarning if a limit is still exceeded by more than
         `tolerance`). False: solve once on the grid. ``Trajectory.grid_note`` says what was done.
     tolerance: relative excess of a sampled limit that the refinement must remove (default 0.5%).
@@ -224,7 +225,7 @@ def retime(
 def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, how: str, tolerance: float, solve: dict,
                       t0: float) -> Trajectory:
     """Split the intervals where the sampled trajectory exceeds a limit by more than 0.4 `tolerance`
-    and solve again, until none does or MAX_REFINEMENTS rounds are done; notes it in grid_note."""
+    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`) and solve again, until none does or MAX_REFINEMENTS rounds are done; notes it in grid_note."""
     first, total_time = len(s), traj.solve_time
     reasons = []
     for rounds in range(MAX_REFINEMENTS + 1):
@@ -233,7 +234,7 @@ def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, how: str, tolera
         if not bad.any() or rounds == MAX_REFINEMENTS:
             break
         reasons.append(ex.describe())
-        s = _refine(s, bad, path.knots)
+        s = _refine(s, bad, path.knots, split_pieces(ex.ratio, 0.2 * tolerance))
         traj = _solve_on(path, s, t0=time.perf_counter(), **solve)
         total_time += traj.solve_time
     traj.solve_time = total_time

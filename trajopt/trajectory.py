@@ -104,10 +104,9 @@ class Trajectory:
         """Sample at the given times (s), shape (M,); see :meth:`sample`."""
         t = np.asarray(t, dtype=float)
         s, sd, sdd = self.state_at(t)
-        dq = self.path.dq(s)
-        q = self.path.q(s)
+        q, dq, ddq = self.path.derivatives(s, 2)
         qd = dq * sd[:, None]
-        qdd = dq * sdd[:, None] + self.path.ddq(s) * (sd**2)[:, None]
+        qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
         tau = None
         if with_torque and self.inverse_dynamics is not None:
             tau = batch_inverse_dynamics(self.inverse_dynamics, q, qd, qdd, batched=self.batched)
@@ -120,7 +119,7 @@ class Trajectory:
     def velocity_limit_curve(self, s: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
         """Max s' allowed by the speed limits at `s` (default: the grid); inf where unbounded."""
         s = self.s if s is None else np.asarray(s, dtype=float)
-        bmax, _ = self.limits.speed_bound(self.path.q(s), self.path.dq(s))
+        bmax, _ = self.limits.speed_bound(*self.path.derivatives(s, 1))
         return np.sqrt(bmax)
 
     def __repr__(self) -> str:

@@ -7,9 +7,24 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 __all__ = ["velocity_bound", "VelocityPoints", "velocity_points", "velocity_caps"]
+
+
+@njit(cache=True)
+def _velocity_bound(dq, lo, hi, bmax, joint):  # pragma: no cover - compiled
+    for k in range(dq.shape[0]):
+        m, jm = 0.0, -1
+        for j in range(dq.shape[1]):
+            d = dq[k, j]
+            r = d / hi[j] if d > 0 else d / lo[j]
+            r *= r
+            if r > m:
+                m, jm = r, j
+        bmax[k] = 1.0 / m if m > 0 else np.inf
+        joint[k] = jm
 
 
 def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -18,18 +33,14 @@ def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) 
     dq: (K+1, n) q'(s); vel: (2, n) [lower; upper] rad/s or None. Returns ((K+1,), (K+1,)); inf and
     -1 where no joint moves or there are no velocity limits.
     """
-    K1, n = dq.shape
+    K1 = dq.shape[0]
     if vel is None:
         return np.full(K1, np.inf), np.full(K1, -1, dtype=np.int64)
     # (q'_i / v_i)^2 with v_i the bound on q'_i's side: s'^2 <= 1 / max_i of it
-    use = np.where(dq > 0, 1.0 / vel[1], -1.0 / vel[0])
-    r = dq * use
-    r *= r
-    j = np.argmax(r, axis=1)
-    m = r[np.arange(K1), j]
-    with np.errstate(divide="ignore"):
-        bmax = 1.0 / m
-    return bmax, np.where(m > 0, j, -1)
+    bmax, joint = np.empty(K1), np.empty(K1, dtype=np.int64)
+    _velocity_bound(np.ascontiguousarray(dq, dtype=float), np.ascontiguousarray(vel[0], dtype=float),
+                    np.ascontiguousarray(vel[1], dtype=float), bmax, joint)
+    return bmax, joint
 
 
 @dataclass(frozen=True)
@@ -70,8 +81,8 @@ def velocity_points(
     kk = np.arange(K)
     u = np.array([0.25, 0.5, 0.75])
     sv = s[:-1, None] + u[None, :] * ds[:, None]  # (K, 3)
-    flat = sv.ravel()
-    bq, jq = limits.speed_bound(path.q(flat), path.dq(flat))
+    qv, dqv = path.derivatives(sv.ravel(), 1)
+    bq, jq = limits.speed_bound(qv, dqv)
     bq, jq = bq.reshape(K, 3), jq.reshape(K, 3)
     be, _ = limits.speed_bound(path.q(s) if q is None else q, path.dq(s) if dq is None else dq)
     b0, b1 = be[:-1], be[1:]
@@ -89,7 +100,7 @@ def velocity_points(
     d0, d1 = dd[k_pk, j_pk], dd[k_pk + 1, j_pk]
     u_pk = np.clip(d0 / (d0 - d1), 0.0, 1.0)
     s_pk = s[k_pk] + u_pk * ds[k_pk]
-    b_pk, j_pk2 = limits.speed_bound(path.q(s_pk), path.dq(s_pk))
+    b_pk, j_pk2 = limits.speed_bound(*path.derivatives(s_pk, 1))
     fin = np.isfinite(b_pk) & (b_pk > 0)
     return VelocityPoints(
         k=np.concatenate([kk[ki], k_pk[fin]]),

@@ -1,0 +1,55 @@
+"""The compiled spline, the vectorised grid and the grid at a cusp (a path out and back through a state)."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+
+import trajopt
+from trajopt import Limits, Path, retime
+from trajopt.grid import _fill, refine, split_pieces
+
+
+@pytest.mark.parametrize("bc", ["tangent", "natural", "not-a-knot"])
+def test_the_compiled_spline_is_scipys_cubic_spline(bc):
+    states = np.cumsum(np.random.default_rng(3).normal(size=(25, 4)), axis=0)
+    p = Path(states, bc_type=bc)
+    k = p.knots
+    if bc == "tangent":
+        bc = ((1, (states[1] - states[0]) / k[1]), (1, (states[-1] - states[-2]) / (1 - k[-2])))
+    ref = CubicSpline(k, p.states, axis=0, bc_type=bc)
+    s = np.linspace(0, 1, 2001)
+    for order in range(4):
+        scale = np.max(np.abs(ref(s, order)))
+        np.testing.assert_allclose(p(s, order), ref(s, order), atol=1e-11 * scale)
+    assert p.q(0.25).shape == (4,) and p.derivatives(s, 3).shape == (4, 2001, 4)
+
+
+def test_fill_equals_linspace_and_keeps_every_knot():
+    knots = np.array([0.0, 0.13, 0.37, 0.371, 1.0])
+    pieces = np.array([3, 1, 5, 7])
+    ref = np.concatenate([knots[:1]] + [np.linspace(knots[j], knots[j + 1], m + 1)[1:] for j, m in enumerate(pieces)])
+    out = _fill(knots, pieces)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-15)
+    assert np.all(np.isin(knots, out))
+
+
+def test_refine_splits_by_the_expected_excess():
+    s = np.array([0.0, 0.5, 1.0])
+    assert list(split_pieces(np.array([1.064, 1.0]), 0.001)) == [8, 2]
+    np.testing.assert_allclose(refine(s, np.array([True, False]), None, np.array([4, 2])),
+                               [0.0, 0.125, 0.25, 0.375, 0.5, 1.0])
+
+
+def test_a_cusp_gets_a_bounded_grid_and_meets_the_limits():
+    # home -> pick -> home: q'(s) = 0 at the pick state; the grid used to divide by |q'| there
+    home, pick = np.zeros(6), np.array([0.8, -0.4, 0.3, 0.0, 0.5, -0.2])
+    p = Path([home, pick, home])
+    assert np.allclose(p.dq(0.5), 0.0)
+    s = trajopt.auto_grid(p)
+    assert len(s) < 400
+    v, a = np.full(6, 1.0), np.full(6, 2.0)
+    traj = retime(p, Limits(v, a))
+    sm = traj.sample(1e-3)
+    assert np.max(np.abs(sm.qd) / v) <= 1.005 and np.max(np.abs(sm.qdd) / a) <= 1.005
+    np.testing.assert_allclose(sm.q[-1], home, atol=1e-12)
+    assert traj.duration == retime(p, Limits(v, a)).duration  # same input, same result
