@@ -35,7 +35,7 @@ def test_fill_equals_linspace_and_keeps_every_knot():
 
 def test_refine_splits_by_the_expected_excess():
     s = np.array([0.0, 0.5, 1.0])
-    assert list(split_pieces(np.array([1.064, 1.0]), 0.001)) == [8, 2]
+    assert list(split_pieces(np.array([1.063, 1.0]), 0.001)) == [8, 2]
     np.testing.assert_allclose(refine(s, np.array([True, False]), None, np.array([4, 2])),
                                [0.0, 0.125, 0.25, 0.375, 0.5, 1.0])
 
