@@ -138,18 +138,11 @@ def _ratio(values: NDArray, bound) -> NDArray:
 
 
 def limit_excess(traj: "Trajectory") -> Excess:
-    """Sample `traj` inside every interval (7 points and any knot inside, exact s(t) with constant
-    s'') and compare every limit's values there (:meth:`trajopt.constraints.Constraint.sampled`) with
-    its bounds."""
-    s, b, a = traj.s, traj.b, traj.a
-    K = len(a)
-    ds = np.diff(s)
-    inner = _inner_knots(s, traj.path.knots)  # q''' jumps there: the excess may peak exactly there
-    sp = np.concatenate([(s[:-1, None] + _CHECK_U[None, :] * ds[:, None]).ravel(), inner])
-    kk = np.concatenate([np.repeat(np.arange(K), len(_CHECK_U)),
-                         np.clip(np.searchsorted(s, inner, side="right") - 1, 0, K - 1)])
-    bs = np.maximum(b[kk] + 2.0 * a[kk] * (sp - s[kk]), 0.0)
-    ev = sample_evaluation(traj, sp, np.sqrt(bs), a[kk])
+    """Sample `traj` inside every interval (:meth:`trajopt.Trajectory.check_samples`: 7 points and any
+    knot inside, exact s(t)) and compare every limit's values there
+    (:meth:`trajopt.constraints.Constraint.sampled`) with its bounds."""
+    sp, sd, sdd, sddd, kk = traj.check_samples()
+    ev = sample_evaluation(traj, sp, sd, sdd, sddd)
     per_point = np.zeros(sp.size)
     worst = (0.0, "velocity", 1, 0.0)
     for c in traj.limits.constraints:
@@ -162,22 +155,37 @@ def limit_excess(traj: "Trajectory") -> Excess:
         i = int(np.argmax(m))
         if m[i] > worst[0]:
             worst = (float(m[i]), c.name, int(c.joints[int(np.argmax(r[i]))]) + 1, float(sp[i]))
-    ratio = np.zeros(K)
+    ratio = np.zeros(len(traj.s) - 1)
     np.maximum.at(ratio, kk, per_point)
     return Excess(ratio, *worst)
 
 
+def check_points(s: NDArray[np.float64], knots: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The points where the sampled check looks inside the intervals of grid `s`: 7 per interval and
+    every knot that is not a grid point (q\'\'\' jumps there, the excess may peak exactly there); returns
+    (s values (M,), their interval (M,))."""
+    K = len(s) - 1
+    ds = np.diff(s)
+    inner = _inner_knots(s, knots)
+    sp = np.concatenate([(s[:-1, None] + _CHECK_U[None, :] * ds[:, None]).ravel(), inner])
+    kk = np.concatenate([np.repeat(np.arange(K), len(_CHECK_U)),
+                         np.clip(np.searchsorted(s, inner, side="right") - 1, 0, K - 1)])
+    return sp, kk
+
+
 def sample_evaluation(traj: "Trajectory", sp: NDArray[np.float64], sd: NDArray[np.float64],
-                      sdd: NDArray[np.float64]) -> "Evaluation":
-    """The trajectory's quantities at path points `sp` with s' = `sd` and s'' = `sdd` (all (M,)), for
-    the limits' sampled checks; torques and path dynamics are computed only if a limit asks."""
+                      sdd: NDArray[np.float64], sddd: Optional[NDArray[np.float64]] = None) -> "Evaluation":
+    """The trajectory's quantities at path points `sp` with s' = `sd`, s'' = `sdd` (and s''' = `sddd`
+    for the joint jerk) (all (M,)), for the limits' sampled checks; torques and path dynamics are
+    computed only if a limit asks."""
     from .constraints import Evaluation
     from .dynamics import batch_inverse_dynamics, path_dynamics
 
     path = traj.path
-    q, dq, ddq = path.derivatives(sp, 2)
+    q, dq, ddq, dddq = path.derivatives(sp, 3)
     qd = dq * sd[:, None]
     qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
+    qddd = None if sddd is None else dq * sddd[:, None] + 3.0 * ddq * (sd * sdd)[:, None] + dddq * (sd**3)[:, None]
     idf = traj.inverse_dynamics
 
     def torque():
@@ -186,7 +194,7 @@ def sample_evaluation(traj: "Trajectory", sp: NDArray[np.float64], sd: NDArray[n
     def path_data():
         return path_dynamics(path, sp, idf, batched=traj.batched)
 
-    return Evaluation(s=sp, sd=sd, sdd=sdd, q=q, dq=dq, ddq=ddq, qd=qd, qdd=qdd,
+    return Evaluation(s=sp, sd=sd, sdd=sdd, q=q, dq=dq, ddq=ddq, qd=qd, qdd=qdd, qddd=qddd,
                       _torque=None if idf is None else torque, _path_data=path_data)
 
 

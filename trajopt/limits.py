@@ -9,7 +9,7 @@ from typing import Iterable, Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from .constraints import Constraint, JointAcceleration, JointTorque, JointVelocity, RowLimit, Rows, SpeedLimit
+from .constraints import Constraint, JointAcceleration, JointJerk, JointTorque, JointVelocity, RowLimit, Rows, SpeedLimit
 from .constraints.base import LimitSpec, joint_bounds
 
 __all__ = ["Limits"]
@@ -91,8 +91,6 @@ class Limits:
         if tau is not None:
             built.append(JointTorque(tau))
         if jrk is not None:
-            from .jerk import JointJerk
-
             built.append(JointJerk(jrk))
         for key, value in (("velocity", vel), ("acceleration", acc), ("torque", tau), ("velocity_scale", scale),
                            ("jerk", jrk), ("constraints", tuple(built) + extra)):

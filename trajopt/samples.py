@@ -23,7 +23,8 @@ PathLike = Union[str, os.PathLike]
 @dataclass
 class Samples:
     """A sampled trajectory: t (M,) s; q (M, n) rad; qd (M, n) rad/s; qdd (M, n) rad/s^2;
-    tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its time derivatives (or None)."""
+    tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its time derivatives (or None);
+    qddd (M, n) rad/s^3, the joint jerk of a jerk-limited trajectory (or None; not in the CSV)."""
 
     t: NDArray[np.float64]
     q: NDArray[np.float64]
@@ -33,6 +34,7 @@ class Samples:
     s: Optional[NDArray[np.float64]] = None
     sd: Optional[NDArray[np.float64]] = None
     sdd: Optional[NDArray[np.float64]] = None
+    qddd: Optional[NDArray[np.float64]] = None
 
     def save_csv(self, path: "str | os.PathLike") -> str:
         """Write t,q..,qd..,qdd..[,tau..] to `path` atomically (:func:`save_csv`); returns the path."""

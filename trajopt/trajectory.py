@@ -86,6 +86,15 @@ class Trajectory:
         sd = np.maximum(v0 + a * tau, 0.0)
         return s, sd, a.copy()
 
+    def check_samples(self):
+        """(s, s', s'', s''' or None, interval) at the points of the sampled limit check
+        (:func:`trajopt.grid.check_points`), exact for the constant s'' of each interval."""
+        from .grid import check_points
+
+        sp, kk = check_points(self.s, self.path.knots)
+        bs = np.maximum(self.b[kk] + 2.0 * self.a[kk] * (sp - self.s[kk]), 0.0)
+        return sp, np.sqrt(bs), self.a[kk], None, kk
+
     def sample(self, dt: float = 1e-3, with_torque: bool = True) -> Samples:
         """Sample at t = 0, dt, 2 dt, ... and at t = duration (s).
 

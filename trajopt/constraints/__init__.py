@@ -3,7 +3,8 @@
 the list for the per-joint limits."""
 
 from .base import Constraint, Evaluation, RowLimit, Rows, SpeedLimit, joint_bounds, row_label
+from .jerk import JointJerk
 from .joints import JointAcceleration, JointTorque, JointVelocity
 
 __all__ = ["Constraint", "SpeedLimit", "RowLimit", "Rows", "Evaluation", "joint_bounds", "row_label",
-           "JointVelocity", "JointAcceleration", "JointTorque"]
+           "JointVelocity", "JointAcceleration", "JointTorque", "JointJerk"]

@@ -101,7 +101,8 @@ class Rows:
 @dataclass
 class Evaluation:
     """A trajectory at M sample points, for :meth:`Constraint.sampled`: s, sd = s', sdd = s'' (M,);
-    q, dq = q'(s), ddq = q''(s), qd, qdd (M, n). ``tau`` (M, n, N m) and ``pd`` (the path data at the
+    q, dq = q'(s), ddq = q''(s), qd, qdd (M, n); qddd (M, n) the joint jerk of a jerk-limited
+    trajectory, else None. ``tau`` (M, n, N m) and ``pd`` (the path data at the
     points, :class:`trajopt.dynamics.PathDynamics`) are computed on first use."""
 
     s: NDArray[np.float64]
@@ -112,6 +113,7 @@ class Evaluation:
     ddq: NDArray[np.float64]
     qd: NDArray[np.float64]
     qdd: NDArray[np.float64]
+    qddd: Optional[NDArray[np.float64]] = None
     _torque: Optional[Callable[[], NDArray[np.float64]]] = field(default=None, repr=False)
     _path_data: Optional[Callable[[], object]] = field(default=None, repr=False)
     _cache: dict = field(default_factory=dict, repr=False)
