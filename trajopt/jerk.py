@@ -245,10 +245,15 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     history, total_t, total_it, status = [], 0.0, 0, ""
     bref = np.asarray(b_ref, dtype=float).copy()
     best = None
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    for key, value in {**FAST_SETTINGS, **settings_kw}.items():
-        setattr(settings, key, value)
+    def make_settings(overrides: dict) -> "clarabel.DefaultSettings":
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        for key, value in overrides.items():
+            setattr(st, key, value)
+        return st
+
+    # FAST_SETTINGS first; Clarabel's defaults (with settings_kw) if a solve does not get through
+    settings, fallback = make_settings({**FAST_SETTINGS, **settings_kw}), make_settings(settings_kw)
     def coo(part: _Rows) -> sp.csr_matrix:
         return sp.csr_matrix((np.concatenate(part.vals), (np.concatenate(part.rows), np.concatenate(part.cols))),
                              shape=(part.r, nv))
@@ -275,7 +280,10 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
             total_it += int(sol.iterations)
             status = str(sol.status)
             if status not in ("Solved", "AlmostSolved"):
-                break
+                if settings is fallback:
+                    break
+                settings = fallback
+                continue
             x = np.asarray(sol.x)
             over = ~keep & (A_nn @ x - h_nn > 1e-9 * (1.0 + np.abs(h_nn)))
             if not over.any():
