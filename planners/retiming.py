@@ -86,6 +86,7 @@ def retime_path(
     torque: bool = True,
     dt: float = 1e-3,
     method: str = "auto",
+    jerk=None,
 ) -> Retimed:
     """Retime the planned ``states`` (N, n) under the robot's limits with the robot's inverse dynamics.
 
@@ -95,7 +96,7 @@ def retime_path(
     joint limits are checked (the spline refined the same way until it stays inside them) and
     ``collision_free`` is None. ``method``, ``grid``: see
     ``trajopt.retime`` (default: the fast solver for gamma = 0, an automatic grid refined until the
-    sampled limits hold)."""
+    sampled limits hold); ``jerk``: (n,) jerk limits (rad/s^3) for a jerk-limited trajectory."""
     checker = None if isinstance(world, Robot) else world
     robot = world if checker is None else checker.robot
     if checker is not None:
@@ -106,6 +107,8 @@ def retime_path(
         path = trajopt.fit_checked_path(states, lambda q: bool(np.all((q >= lo) & (q <= hi))),
                                         resolution=CHECK_RESOLUTION, why_invalid=_limit_reason(robot))
     limits = robot_limits(robot, velocity_scale, torque)
+    if jerk is not None:
+        limits = trajopt.Limits(limits.velocity, limits.acceleration, limits.torque, jerk=jerk)
     dynamics = robot.inverse_dynamics if torque or gamma > 0 else None
     traj = trajopt.retime(path, limits, inverse_dynamics=dynamics, gamma=gamma, grid=grid, method=method,
                           batched=True)

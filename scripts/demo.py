@@ -10,7 +10,7 @@ limits, re-check the trajectory densely for collision, and write the results:
     out/scene_<name>.png     a picture of every standard scene
     out/summary.json         the numbers printed at the end
 
-    python scripts/demo.py [--out out] [--planner RRTConnect] [--seed 1] [--time 5] [--checker fast]
+    python scripts/demo.py [--out out] [--planner RRTConnect] [--seed 1] [--time 5] [--checker fast] [--jerk J]
 
 Planning uses the compiled fast collision checker by default (``--checker bullet`` for PyBullet); the
 path is verified by PyBullet before it is used, and PyBullet retimes, re-checks and renders it.
@@ -120,7 +120,11 @@ def main() -> int:
                         help="collision checker the planner uses (default fast; PyBullet verifies the path)")
     parser.add_argument("--thesis", action="store_true", help="reproduce the thesis' retiming experiment (5.5)")
     parser.add_argument("--grid", type=int, default=1000, help="retiming grid points in --thesis mode")
+    parser.add_argument("--jerk", type=float, default=None, metavar="J",
+                        help="also limit every joint's jerk to J rad/s^3 (a jerk-limited trajectory; plots/joint_jerks.png)")
     args = parser.parse_args()
+    if args.jerk is not None and not (math.isfinite(args.jerk) and args.jerk > 0):
+        fail(f"--jerk must be a positive number of rad/s^3, got {args.jerk}")
     if args.thesis:
         return thesis_main(args)
     started = time.perf_counter()
@@ -144,8 +148,9 @@ def main() -> int:
             fail(f"{args.planner} found no exact solution in {args.time:g} s; try --time or --seed")
         path_csv = write_path_csv(os.path.join(args.out, "validPath.csv"), result.path)
 
-        print("\nretiming time-optimally under the velocity, acceleration and torque limits")
-        retimed = retime_path(world, result.path)
+        print("\nretiming time-optimally under the velocity, acceleration and torque limits"
+              + (f" and a jerk limit of {args.jerk:g} rad/s^3" if args.jerk else ""))
+        retimed = retime_path(world, result.path, jerk=None if args.jerk is None else [args.jerk] * robot.dof)
         print(retimed.summary())
         if not retimed.collision_free:
             fail("the retimed trajectory collides; re-plan with another --seed")

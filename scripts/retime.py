@@ -4,6 +4,7 @@ acceleration and torque limits: the second half of the thesis' framework.
 
     python scripts/retime.py out/validPath.csv --out out/trajectory.csv --plots out/plots \\
         [--scene benchmark] [--gamma 0.0] [--scale 1.0] [--grid N] [--method auto] [--payload 0] [--robot irb140]
+        [--jerk J [J ...]]
 
 The spline through the path is re-checked for collision in --scene (the planner only checked the
 straight segments) and refined until it is collision-free; without --scene only self-collision and the
@@ -20,6 +21,8 @@ import argparse
 import os
 import sys
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cli import fail  # noqa: E402
@@ -42,7 +45,9 @@ def main() -> int:
     parser.add_argument("--scale", type=float, default=1.0, help="velocity-limit scale in (0, 1]")
     parser.add_argument("--grid", type=int, default=None,
                         help="grid points, every path state among them (default: automatic, from the path)")
-    parser.add_argument("--method", choices=["auto", "fast", "socp"], default="auto",
+    parser.add_argument("--jerk", type=float, nargs="+", default=None, metavar="J",
+                        help="jerk limit, rad/s^3: one value for every joint or one per joint (a jerk-limited trajectory)")
+    parser.add_argument("--method", choices=["auto", "fast", "socp", "jerk"], default="auto",
                         help="solver: auto = fast (reachability) for gamma 0, else socp")
     parser.add_argument("--payload", type=float, default=0.0, help="payload mass, kg, 0.10 m past the flange")
     parser.add_argument("--no-torque", action="store_true", help="velocity and acceleration limits only")
@@ -63,12 +68,17 @@ def _retime(args: argparse.Namespace) -> int:
             raise UserError(f"--plots {args.plots} is a file; name a folder for the plots")
         robot = Robot.load(args.robot).with_payload(args.payload)
         states = read_path_csv(args.path, n=robot.dof)
+        jerk = None
+        if args.jerk is not None:
+            if len(args.jerk) not in (1, robot.dof):
+                raise UserError(f"--jerk takes one value or {robot.dof} (one per joint), got {len(args.jerk)}")
+            jerk = np.broadcast_to(np.asarray(args.jerk, dtype=float), (robot.dof,))
         scene = scenes.load(args.scene) if args.scene else scenes.Scene("empty", ())
         with World(robot, scene) as world:
             where = f"in scene {scene.name!r}" if args.scene else "(no cell given)"
             with progress_line(f"retime.py: retiming {len(states)} states {where}", None, enabled=not args.quiet):
                 result = retime_path(world, states, gamma=args.gamma, velocity_scale=args.scale, grid=args.grid,
-                                     torque=not args.no_torque, dt=args.dt, method=args.method)
+                                     torque=not args.no_torque, dt=args.dt, method=args.method, jerk=jerk)
             if not result.collision_free:
                 fail(f"the retimed trajectory collides in scene {scene.name!r}; re-plan with a finer resolution")
             plots = []

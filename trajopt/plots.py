@@ -1,7 +1,8 @@
 """Figures of a retimed trajectory, as in the thesis' Figures 5.4-5.9 (matplotlib, Agg backend).
 
 joint angles, joint velocities (dotted: limits), joint accelerations (dotted: limits), joint
-torques (dotted: limits; only with inverse dynamics), s(t), and s'(s) with the velocity limit
+torques (dotted: limits; only with inverse dynamics), joint jerks (dotted: limits; only for a
+jerk-limited trajectory), s(t), and s'(s) with the velocity limit
 curve (the largest s' the velocity limits allow at each s).
 """
 
@@ -55,7 +56,8 @@ def plot_trajectory(
     """Write the PNG figures of `traj` into `out_dir` (created if needed); returns their paths.
 
     Files: {prefix}joint_angles.png, joint_velocities.png, joint_accelerations.png,
-    joint_torques.png (when torques are available), path_coordinate.png (s(t)),
+    joint_torques.png (when torques are available), joint_jerks.png (for a jerk-limited trajectory),
+    path_coordinate.png (s(t)),
     velocity_profile.png (s'(s) with the velocity limit curve). Sampled every `dt` seconds
     unless `samples` is given. Each file is written atomically.
     """
@@ -76,6 +78,9 @@ def plot_trajectory(
     if sm.tau is not None:
         paths.append(_save(_joint_figure(sm.t, sm.tau, lim.torque, "tau [N m]", "Joint torques (dotted: limits)"),
                            target("joint_torques"), dpi))
+    if sm.qddd is not None:
+        paths.append(_save(_joint_figure(sm.t, sm.qddd, lim.jerk, "dddq [rad/s^3]", "Joint jerks (dotted: limits)"),
+                           target("joint_jerks"), dpi))
 
     s, _, _ = traj.state_at(sm.t) if sm.s is None else (sm.s, None, None)
     fig, ax = plt.subplots(figsize=(7, 4))
