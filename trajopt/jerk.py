@@ -47,6 +47,8 @@ from .velocity import velocity_caps, velocity_points
 
 __all__ = ["solve_jerk", "JerkTrajectory", "JerkResult"]
 
+#: in the first round the reference s'^2 of the tangent is at least this fraction of its largest value
+REF_FLOOR = 1e-3
 _GL_U, _GL_W = np.polynomial.legendre.leggauss(6)
 _GL_U, _GL_W = 0.5 * (_GL_U + 1.0), 0.5 * _GL_W
 
@@ -144,6 +146,9 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     lin = _Rows()
     fin = inner[np.isfinite(bmax[inner])]
     lin.add([(iB + fin, 1.0)], bmax[fin] / B)
+    # b >= 0 at the midpoint of every interior interval: b_k + ds (3 a_k + a_{k+1}) / 4 >= 0 (the trapezoid
+    # rule alone lets a zigzag, and b dip below zero inside an interval, where q' vanishes)
+    lin.add([(iB + ki, -1.0), (iA + ki, -0.75 * ds[ki]), (iA + ki + 1, -0.25 * ds[ki])], np.zeros(ki.size))
 
     def two_sided(cols_coefs: list, lo: NDArray, hi: NDArray, off: NDArray) -> None:
         """lo <= sum coef x + off <= hi, rows normalised by the larger bound."""
@@ -188,10 +193,10 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     for p_in, cap in box:
         lin.add([(np.array([iB + p_in]), 1.0)], np.array([cap / B]))
 
-    def jerk_rows(bref: NDArray) -> _Rows:
+    def jerk_rows(bref: NDArray, floor: float) -> _Rows:
         out = _Rows()
         for k, p, bounds in jrows:
-            br = np.maximum(bref[p], 1e-12 * np.max(bref))
+            br = np.maximum(bref[p], floor * np.max(bref))
             for i in range(n):
                 # L in scaled variables: B (q'_i a'_k + 3 q''_i a_p + q'''_i b_p)
                 ca_k = B * pd.dq[p, i] * ap_k[k]
@@ -263,7 +268,10 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     cones_soc = [clarabel.SecondOrderConeT(3)] * (K - 1) + [clarabel.SecondOrderConeT(dim)] * K
     x_prev = None
     for rnd in range(max_rounds):
-        jr = jerk_rows(bref)
+        # any b_ref > 0 gives an inner approximation; in the first round (the jerk-free reference) a floor
+        # keeps a near-stop of the reference (at a cusp) from pinning b to zero, later rounds linearise at
+        # the last iterate itself, which then stays feasible (the time never increases)
+        jr = jerk_rows(bref, REF_FLOOR if rnd == 0 else 1e-12)
         A_nn = sp.vstack([A_fix, coo(jr)], format="csr")
         h_nn = np.concatenate([h_fix, np.concatenate(jr.h)])
         unit = 1.0 / np.maximum(abs(A_nn).max(axis=1).toarray().ravel(), 1e-300)  # rows to a unit largest coefficient
@@ -300,7 +308,7 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
         T = float(np.sum(_interval_times(s, b, a)))
         history.append(T)
         best = (b, a)
-        bref = np.maximum(b, 1e-12 * np.max(b))
+        bref = b
         if len(history) > 1 and abs(history[-2] - T) <= rtol * T:
             break
     b, a = best

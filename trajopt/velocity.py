@@ -122,7 +122,8 @@ def velocity_caps(
     lowered so that every interior check of `vp` holds.
 
     On interval k, s'^2 is linear, so at the check s_u it is (1 - u) b_k + u b_{k+1}. With the bounds
-    at the two ends scaled by one factor lam = bmax(s_u) / ((1 - u) bmax_k + u bmax_{k+1}) (when
+    at the two ends (each first lowered to what the check alone allows there, bmax(s_u) / (1 - u) and
+    bmax(s_u) / u) scaled by one factor lam = bmax(s_u) / ((1 - u) bmax_k + u bmax_{k+1}) (when
     below 1), b_k <= lam bmax_k and b_{k+1} <= lam bmax_{k+1} imply the check: the interval's
     velocity bound becomes two simple bounds (a lattice form: larger speeds elsewhere never hurt,
     which the reachability solver needs), losing only the curvature of bmax between the points. A
@@ -136,10 +137,13 @@ def velocity_caps(
     k, u, c = vp.k, vp.u, vp.bmax
     b0, b1 = bmax[k], bmax[k + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
-        chord = (1.0 - u) * b0 + u * b1
+        # the check alone bounds b_k by c / (1 - u) and b_{k+1} by c / u: an end bound far above that
+        # (q' almost zero there, e.g. at a cusp) would otherwise scale the other end's bound to nothing
+        b0c, b1c = np.minimum(b0, c / (1.0 - u)), np.minimum(b1, c / u)
+        chord = (1.0 - u) * b0c + u * b1c
         lam = np.where(np.isfinite(chord), np.minimum(1.0, c / chord), 1.0)
-        cap0 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b0, c)
-        cap1 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b1, c)
+        cap0 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b0c, c)
+        cap1 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b1c, c)
         first, last = k == 0, k == K - 1
         cap1 = np.where(first, (c - (1.0 - u) * start_b) / u, cap1)
         cap0 = np.where(last, (c - u * end_b) / (1.0 - u), cap0)

@@ -1,0 +1,163 @@
+#!/usr/bin/env python
+"""Stress the retimer: seeded random planner-like paths retimed with every limit set, each result
+sampled at 1 kHz and checked against its limits; prints a table and writes JSON.
+
+    python scripts/stress_retime.py [--count 300] [--seed 0] [--jerk-every 25] [--jerk 200]
+                                    [--robot irb140] [--out out/stress_retime.json]
+
+Paths (2 to 500 states, the family and the count drawn per path): smooth (a spline through random
+waypoints, sampled), kinked (straight segments between random waypoints), rests (a kinked path with
+repeated states and joints that stay put), and reversals (out and back through the same states, e.g.
+home -> pick -> home, with cusps where q'(s) = 0). Limit sets: velocity + acceleration, + torque (the
+robot's dynamics), torque only, and + jerk (--jerk rad/s^3 on every joint; the jerk solver is far slower,
+so only every --jerk-every-th path). A violation is a sampled |value| / limit above 1.005 (velocity,
+acceleration, torque, jerk); a failure is an exception: an explained one names a grid index or a place
+on the path (s = ...), anything else is unexplained. Times are of the whole ``trajopt.retime`` call.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path as FsPath
+
+import numpy as np
+
+sys.path.insert(0, str(FsPath(__file__).resolve().parent))
+sys.path.insert(0, str(FsPath(__file__).resolve().parents[1]))
+from _cli import fail, write_json  # noqa: E402
+
+from envs import Robot  # noqa: E402
+from trajopt import Limits, retime  # noqa: E402
+
+FAMILIES = ("smooth", "kinked", "rests", "reversals")
+TOLERANCE = 1.005
+
+
+def random_path(robot: Robot, rng: np.random.Generator) -> tuple[str, np.ndarray]:
+    """(family, (N, n) states) with N in 2..500."""
+    family = FAMILIES[int(rng.integers(len(FAMILIES)))]
+    n_states = int(rng.integers(2, 501))
+    lo, hi = robot.lower, robot.upper
+    mid, half = (lo + hi) / 2, np.minimum((hi - lo) / 2, np.pi) * 0.6
+    n_way = int(rng.integers(2, 9))
+    way = mid + half * rng.uniform(-1, 1, (n_way, len(lo)))
+    if family == "reversals":  # out and back: home -> pick -> home (-> pick ...)
+        way = np.vstack([way[:2]] * int(rng.integers(1, 3)) + [way[:1]])
+    if family == "smooth" and n_way >= 2:
+        from trajopt import Path
+
+        return family, Path(way).q(np.linspace(0.0, 1.0, max(n_states, 2)))
+    seg = np.linalg.norm(np.diff(way, axis=0), axis=1)
+    u = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
+    s = np.union1d(np.linspace(0.0, 1.0, max(n_states - len(way), 2)), u)[:max(n_states, 2)]
+    s[-1] = 1.0
+    states = np.column_stack([np.interp(s, u, way[:, j]) for j in range(way.shape[1])])
+    if family == "rests":
+        still = rng.random(len(lo)) < 0.5
+        states[:, still] = states[:1, still]  # these joints never move
+        rep = rng.integers(0, len(states), size=max(1, len(states) // 20))
+        states = np.insert(states, rep, states[rep], axis=0)  # repeated states: zero-length segments
+    return family, states
+
+
+def limit_sets(robot: Robot, jerk: float) -> dict:
+    v, a, tau = robot.max_velocity, robot.max_acceleration, robot.max_torque
+    return {"v+a": Limits(v, a), "v+a+tau": Limits(v, a, tau), "tau": Limits(torque=tau),
+            "v+a+jerk": Limits(v, a, jerk=np.full(robot.dof, jerk))}
+
+
+def worst(samples, lim: Limits, ID) -> dict:
+    """Largest sampled |value| / limit per kind (the side's bound)."""
+    out = {}
+    tau = ID(samples.q, samples.qd, samples.qdd) if lim.torque is not None else None
+    for kind, values, bound in (("velocity", samples.qd, lim.velocity), ("acceleration", samples.qdd, lim.acceleration),
+                                ("torque", tau, lim.torque), ("jerk", samples.qddd, lim.jerk)):
+        if bound is not None and values is not None:
+            out[kind] = float(np.max(np.where(values >= 0, values / bound[1], values / bound[0])))
+    return out
+
+
+def explained(msg: str) -> bool:
+    return "grid index" in msg or "s = " in msg
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--count", type=int, default=300, help="random paths (the README's run: 10000)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jerk-every", type=int, default=25, help="the jerk limit set on every k-th path only")
+    ap.add_argument("--jerk", type=float, default=200.0, help="jerk limit of every joint, rad/s^3")
+    ap.add_argument("--robot", default="irb140")
+    ap.add_argument("--out", default="out/stress_retime.json")
+    args = ap.parse_args()
+    if args.count < 1 or args.jerk_every < 1 or not args.jerk > 0:
+        fail("--count and --jerk-every must be >= 1 and --jerk positive")
+    try:
+        robot = Robot.load(args.robot)
+    except (ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    from tqdm import tqdm
+
+    ID = robot.inverse_dynamics
+    sets = limit_sets(robot, args.jerk)
+    rng = np.random.default_rng(args.seed)
+    times = {k: [] for k in sets}
+    records, violations, failures = [], [], []
+    retime(np.array([robot.home, robot.home + 0.1]), sets["v+a"])  # compile once
+    for i in tqdm(range(args.count), desc="stress_retime", unit="path", disable=None):
+        family, states = random_path(robot, rng)
+        for name, lim in sets.items():
+            if name == "v+a+jerk" and i % args.jerk_every:
+                continue
+            idf = ID if lim.torque is not None else None
+            t0 = time.perf_counter()
+            try:
+                traj = retime(states, lim, idf, batched=True)
+            except (ValueError, RuntimeError) as exc:
+                failures.append(dict(path=i, family=family, states=len(states), limits=name, error=str(exc),
+                                     explained=explained(str(exc))))
+                continue
+            times[name].append(time.perf_counter() - t0)
+            w = worst(traj.sample(1e-3, with_torque=False), lim, ID)
+            bad = {k: r for k, r in w.items() if r > TOLERANCE}
+            records.append(dict(path=i, family=family, states=len(states), limits=name, worst=w,
+                                grid=len(traj.s), duration=traj.duration))
+            if bad:
+                violations.append(dict(path=i, family=family, states=len(states), limits=name, worst=w,
+                                       note=traj.grid_note))
+    print(f"robot {robot.name}; {args.count} paths (seed {args.seed}), jerk {args.jerk:g} rad/s^3 on every "
+          f"{args.jerk_every}th path; a violation: sampled (1 kHz) |value| / limit > {TOLERANCE}")
+    print(f"{'limits':<10}{'runs':>7}{'failed':>8}{'unexpl.':>8}{'viol.':>7}{'worst':>8}{'median ms':>11}"
+          f"{'p90 ms':>9}{'p99 ms':>9}{'max ms':>9}")
+    table = {}
+    for name in sets:
+        t = np.array(times[name]) * 1e3
+        f = [x for x in failures if x["limits"] == name]
+        recs = [r for r in records if r["limits"] == name]
+        top = max((max(r["worst"].values()) for r in recs), default=float("nan"))
+        row = dict(runs=len(t) + len(f), failed=len(f), unexplained=sum(not x["explained"] for x in f),
+                   violations=sum(v["limits"] == name for v in violations), worst=top,
+                   **{k: float(np.percentile(t, p)) if t.size else float("nan")
+                      for k, p in (("median_ms", 50), ("p90_ms", 90), ("p99_ms", 99), ("max_ms", 100))})
+        table[name] = row
+        print(f"{name:<10}{row['runs']:>7}{row['failed']:>8}{row['unexplained']:>8}{row['violations']:>7}"
+              f"{row['worst']:>8.4f}{row['median_ms']:>11.2f}{row['p90_ms']:>9.2f}{row['p99_ms']:>9.2f}{row['max_ms']:>9.1f}")
+    for x in failures[:10]:
+        print(f"failed: path {x['path']} ({x['family']}, {x['states']} states), {x['limits']}: {x['error']}")
+    for v in violations[:10]:
+        print(f"violation: path {v['path']} ({v['family']}, {v['states']} states), {v['limits']}: {v['worst']}")
+    write_json(args.out, dict(robot=robot.name, count=args.count, seed=args.seed, jerk=args.jerk,
+                              jerk_every=args.jerk_every, tolerance=TOLERANCE, table=table, failures=failures,
+                              violations=violations,
+                              machine=dict(python=platform.python_version(), cpu_count=os.cpu_count(),
+                                           platform=platform.platform())))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
