@@ -1,11 +1,14 @@
 """trajopt: time-optimal (and time-energy-optimal) retiming of joint-space paths.
 
-Pipeline: ``Path(states)`` fits a C2 spline q(s), s in [0, 1], through a planner's states;
+Pipeline: ``Path(states)`` fits a C2 spline q(s), s in [0, 1], through a planner's states (compiled,
+:mod:`trajopt.spline`); the limits are objects (:mod:`trajopt.constraints`: one class per kind, any list
+of them, ``Limits(velocity, acceleration, torque, jerk=..., extra=[...])`` builds it);
 ``retime(path, Limits(...), inverse_dynamics)`` finds the fastest speed profile on a grid that holds
 the path's states (refined until the sampled trajectory meets the limits, :mod:`trajopt.grid`) and
 returns a :class:`Trajectory`: for gamma = 0 by compiled reachability (:mod:`trajopt.reachability`,
 :mod:`trajopt.polish`), for gamma > 0 (time-energy) or ``method="socp"`` by the SOCP of Verscheure
-et al. (2009) with Clarabel (:mod:`trajopt.socp`); ``traj.sample(dt)`` gives t, q, qd, qdd, tau
+et al. (2009) with Clarabel (:mod:`trajopt.socp`), with a jerk limit by a sequence of SOCPs
+(:mod:`trajopt.jerk`); ``traj.sample(dt)`` gives t, q, qd, qdd, tau (and the jerk)
 arrays; ``check_trajectory`` re-checks the spline with a validity callable; ``trajopt.plots`` draws
 the thesis' figures. SI units throughout (rad, s, N m). No simulator or planner imports; numba is
 loaded on the first fast solve.

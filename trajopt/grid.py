@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional, Union
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
@@ -130,11 +131,28 @@ class Excess:
         return f"the sampled {self.kind} of joint {self.joint} was {self.worst:.4g}x its limit at s = {self.s:.4g}"
 
 
-def _ratio(values: NDArray, bound) -> NDArray:
-    """value / the bound on its side ((M, R)); lo, hi broadcast against `values`."""
-    lo, hi = bound
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(values >= 0, values / hi, values / lo)
+@njit(cache=True)
+def _row_ratio(values, lo, hi, out, which):  # pragma: no cover - compiled
+    """Per sample: the largest value / bound-on-its-side over the columns, and its column."""
+    for k in range(values.shape[0]):
+        best, arg = -np.inf, 0
+        for j in range(values.shape[1]):
+            v = values[k, j]
+            r = v / hi[k, j] if v >= 0 else v / lo[k, j]
+            if r > best:
+                best, arg = r, j
+        out[k], which[k] = best, arg
+
+
+def _ratio(values: NDArray, lo, hi) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """(M,) the largest value / the bound on its side per row of `values` (M, R), and its column;
+    lo, hi broadcast against `values`."""
+    values = np.ascontiguousarray(values, dtype=float)
+    lo = np.ascontiguousarray(np.broadcast_to(lo, values.shape), dtype=float)
+    hi = np.ascontiguousarray(np.broadcast_to(hi, values.shape), dtype=float)
+    out, which = np.empty(values.shape[0]), np.empty(values.shape[0], dtype=np.int64)
+    _row_ratio(values, lo, hi, out, which)
+    return out, which
 
 
 def limit_excess(traj: "Trajectory") -> Excess:
@@ -149,12 +167,11 @@ def limit_excess(traj: "Trajectory") -> Excess:
         if c.needs_dynamics and traj.inverse_dynamics is None:
             continue
         values, lo, hi = c.sampled(ev)
-        r = _ratio(values, (lo, hi))
-        m = r.max(axis=1)
+        m, col = _ratio(values, lo, hi)
         per_point = np.maximum(per_point, m)
         i = int(np.argmax(m))
         if m[i] > worst[0]:
-            worst = (float(m[i]), c.name, int(c.joints[int(np.argmax(r[i]))]) + 1, float(sp[i]))
+            worst = (float(m[i]), c.name, int(c.joints[col[i]]) + 1, float(sp[i]))
     ratio = np.zeros(len(traj.s) - 1)
     np.maximum.at(ratio, kk, per_point)
     return Excess(ratio, *worst)
@@ -182,10 +199,11 @@ def sample_evaluation(traj: "Trajectory", sp: NDArray[np.float64], sd: NDArray[n
     from .dynamics import batch_inverse_dynamics, path_dynamics
 
     path = traj.path
-    q, dq, ddq, dddq = path.derivatives(sp, 3)
+    d = path.derivatives(sp, 2 if sddd is None else 3)
+    q, dq, ddq = d[0], d[1], d[2]
     qd = dq * sd[:, None]
     qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
-    qddd = None if sddd is None else dq * sddd[:, None] + 3.0 * ddq * (sd * sdd)[:, None] + dddq * (sd**3)[:, None]
+    qddd = None if sddd is None else dq * sddd[:, None] + 3.0 * ddq * (sd * sdd)[:, None] + d[3] * (sd**3)[:, None]
     idf = traj.inverse_dynamics
 
     def torque():

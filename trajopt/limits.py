@@ -9,7 +9,7 @@ from typing import Iterable, Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from .constraints import Constraint, JointAcceleration, JointJerk, JointTorque, JointVelocity, RowLimit, Rows, SpeedLimit
+from .constraints import Constraint, JointAcceleration, JointJerk, JointTorque, JointVelocity, RowLimit, Rows
 from .constraints.base import LimitSpec, joint_bounds
 
 __all__ = ["Limits"]
@@ -156,10 +156,8 @@ class Limits:
         return [(c.name, int(j)) for c in self.of_order(1) for j in c.joints]
 
     def row_limits(self) -> tuple[RowLimit, ...]:
+        """The row limits (order 2: acceleration, torque, ...)."""
         return self.of_order(2)
-
-    def speed_limits(self) -> tuple[SpeedLimit, ...]:
-        return self.of_order(1)
 
     def rows(self, pd) -> tuple[Optional["Rows"], list[tuple[str, int]]]:
         """Every row limit's rows at the points of `pd` stacked side by side: a :class:`Rows` with A, Bq,
