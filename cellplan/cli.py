@@ -44,6 +44,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("search-contract", "search_contract", "adversarial search of both backends' contact contracts at edges and corners"),
     ("bench-world", "bench_world", "collision-checking speed of both backends (make bench)"),
     ("bench-retime", "bench_retime", "retiming speed and quality beside toppra"),
+    ("stress-retime", "stress_retime", "retime thousands of seeded random paths under every limit set"),
     ("bench-env", "bench_env", "speed and memory of the Gymnasium reach env"),
     ("bench-training", "bench_training", "RL training throughput on the reach env"),
     ("bench-dataset", "bench_dataset", "dataset generation with both collision backends"),

@@ -8,7 +8,7 @@ so a grid coarser than the path overshoots them. Every grid here therefore conta
 geometrically (the motion starts and ends slowly), and more points where the path turns. After a
 solve, :func:`limit_excess` samples every interval at 7 interior points and at any knot inside it,
 and :func:`refine` splits the intervals where a limit is exceeded by more than the tolerance (at
-their knots, else in half).
+their knots, else into as many pieces as :func:`split_pieces` expects to bring the excess down).
 """
 
 from __future__ import annotations
@@ -17,13 +17,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Optional, Union
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
+    from .constraints import Evaluation
     from .path import Path
     from .trajectory import Trajectory
 
-__all__ = ["DEFAULT_GRID", "END_LEVELS", "make_grid", "min_points", "auto_grid", "limit_excess", "refine", "Excess"]
+__all__ = ["DEFAULT_GRID", "END_LEVELS", "make_grid", "min_points", "auto_grid", "limit_excess", "refine", "split_pieces", "Excess"]
 
 #: points of the automatic grid along a smooth path (more where the path has many states or turns)
 DEFAULT_GRID = 200
@@ -40,11 +42,14 @@ def _with_ends(s: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _fill(knots: NDArray[np.float64], pieces: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Knots with knot interval j cut into pieces[j] equal parts."""
-    parts = [knots[:1]]
-    for j, m in enumerate(pieces):
-        parts.append(np.linspace(knots[j], knots[j + 1], int(m) + 1)[1:])
-    return np.concatenate(parts)
+    """Knots with knot interval j cut into pieces[j] equal parts (each knot kept exactly)."""
+    pieces = np.asarray(pieces, dtype=np.int64)
+    j = np.repeat(np.arange(len(pieces)), pieces)
+    first = np.cumsum(pieces) - pieces  # index of each interval's first new point
+    i = np.arange(1, j.size + 1) - np.repeat(first, pieces)  # 1..pieces[j]
+    pts = knots[j] + (knots[j + 1] - knots[j]) * (i / pieces[j])
+    pts[first + pieces - 1] = knots[1:]
+    return np.concatenate([knots[:1], pts])
 
 
 def min_points(knots: NDArray[np.float64]) -> int:
@@ -95,13 +100,17 @@ def make_grid(grid: Union[int, ArrayLike, None], knots: Optional[NDArray[np.floa
 def auto_grid(path: "Path") -> NDArray[np.float64]:
     """The automatic grid of `path`: its knots, each knot interval of length h cut into at least
     ceil(h DEFAULT_GRID) pieces and into pieces over which the direction of q'(s) turns by at most
-    MAX_TURN rad (bounded by h max |q''| / |q'| at the piece's ends), plus the end points."""
+    MAX_TURN rad, plus the end points. The turn of an interval is estimated by h max |q''| / |q'| at
+    its ends, and is at most 2 pi (q' of a cubic piece is a quadratic curve, whose direction sweeps less
+    than a full turn): where q' vanishes (a cusp, the path going out and back through a state) the
+    estimate is infinite and the bound holds, so a piece there gets ceil(2 pi / MAX_TURN) points."""
     k = path.knots
-    d1, d2 = path.dq(k), path.ddq(k)
-    speed = np.maximum(np.linalg.norm(d1, axis=1), 1e-12 * path.length)
-    curv = np.linalg.norm(d2, axis=1) / speed
+    _, d1, d2 = path.derivatives(k, 2)
+    speed = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        curv = np.where(speed > 0, np.linalg.norm(d2, axis=1) / speed, np.inf)
     h = np.diff(k)
-    turn = h * np.maximum(curv[:-1], curv[1:])
+    turn = np.minimum(h * np.maximum(curv[:-1], curv[1:]), 2.0 * np.pi)
     pieces = np.maximum(np.ceil(h * DEFAULT_GRID), np.ceil(turn / MAX_TURN)).astype(np.int64)
     return _with_ends(_fill(k, np.maximum(pieces, 1)))
 
@@ -109,7 +118,8 @@ def auto_grid(path: "Path") -> NDArray[np.float64]:
 @dataclass(frozen=True)
 class Excess:
     """Largest ratio |value| / limit (on its side) inside each interval, (K,), and where the worst
-    one is: kind ("velocity", "acceleration", "torque"), joint (1-based), s."""
+    one is: kind (the limit's name: "velocity", "acceleration", "torque", ...), joint (1-based, 0: none),
+    s."""
 
     ratio: NDArray[np.float64]
     worst: float
@@ -121,48 +131,89 @@ class Excess:
         return f"the sampled {self.kind} of joint {self.joint} was {self.worst:.4g}x its limit at s = {self.s:.4g}"
 
 
-def _ratio(values: NDArray, bound: NDArray) -> NDArray:
-    lo, hi = bound
-    return np.where(values >= 0, values / hi, values / lo)
+@njit(cache=True)
+def _row_ratio(values, lo, hi, out, which):  # pragma: no cover - compiled
+    """Per sample: the largest value / bound-on-its-side over the columns, and its column."""
+    for k in range(values.shape[0]):
+        best, arg = -np.inf, 0
+        for j in range(values.shape[1]):
+            v = values[k, j]
+            r = v / hi[k, j] if v >= 0 else v / lo[k, j]
+            if r > best:
+                best, arg = r, j
+        out[k], which[k] = best, arg
+
+
+def _ratio(values: NDArray, lo, hi) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """(M,) the largest value / the bound on its side per row of `values` (M, R), and its column;
+    lo, hi broadcast against `values`."""
+    values = np.ascontiguousarray(values, dtype=float)
+    lo = np.ascontiguousarray(np.broadcast_to(lo, values.shape), dtype=float)
+    hi = np.ascontiguousarray(np.broadcast_to(hi, values.shape), dtype=float)
+    out, which = np.empty(values.shape[0]), np.empty(values.shape[0], dtype=np.int64)
+    _row_ratio(values, lo, hi, out, which)
+    return out, which
 
 
 def limit_excess(traj: "Trajectory") -> Excess:
-    """Sample `traj` inside every interval (7 points and any knot inside, exact s(t) with constant
-    s'') and compare velocity, acceleration and (with inverse dynamics) torque with the limits."""
-    s, b, a = traj.s, traj.b, traj.a
-    K = len(a)
-    ds = np.diff(s)
-    inner = _inner_knots(s, traj.path.knots)  # q''' jumps there: the excess may peak exactly there
-    sp = np.concatenate([(s[:-1, None] + _CHECK_U[None, :] * ds[:, None]).ravel(), inner])
-    kk = np.concatenate([np.repeat(np.arange(K), len(_CHECK_U)),
-                         np.clip(np.searchsorted(s, inner, side="right") - 1, 0, K - 1)])
-    bs = np.maximum(b[kk] + 2.0 * a[kk] * (sp - s[kk]), 0.0)
-    path, lim = traj.path, traj.limits
-    dq, ddq = path.dq(sp), path.ddq(sp)
-    sd = np.sqrt(bs)
-    qd = dq * sd[:, None]
-    qdd = dq * a[kk][:, None] + ddq * bs[:, None]
-    found = []
-    if lim.velocity is not None:
-        found.append(("velocity", _ratio(qd, lim.velocity)))
-    if lim.acceleration is not None:
-        found.append(("acceleration", _ratio(qdd, lim.acceleration)))
-    if lim.torque is not None and traj.inverse_dynamics is not None:
-        from .dynamics import batch_inverse_dynamics
-
-        tau = batch_inverse_dynamics(traj.inverse_dynamics, path.q(sp), qd, qdd, batched=traj.batched)
-        found.append(("torque", _ratio(tau, lim.torque)))
+    """Sample `traj` inside every interval (:meth:`trajopt.Trajectory.check_samples`: 7 points and any
+    knot inside, exact s(t)) and compare every limit's values there
+    (:meth:`trajopt.constraints.Constraint.sampled`) with its bounds."""
+    sp, sd, sdd, sddd, kk = traj.check_samples()
+    ev = sample_evaluation(traj, sp, sd, sdd, sddd)
     per_point = np.zeros(sp.size)
     worst = (0.0, "velocity", 1, 0.0)
-    for kind, r in found:
-        m = r.max(axis=1)
+    for c in traj.limits.constraints:
+        if c.needs_dynamics and traj.inverse_dynamics is None:
+            continue
+        values, lo, hi = c.sampled(ev)
+        m, col = _ratio(values, lo, hi)
         per_point = np.maximum(per_point, m)
         i = int(np.argmax(m))
         if m[i] > worst[0]:
-            worst = (float(m[i]), kind, int(np.argmax(r[i])) + 1, float(sp[i]))
-    ratio = np.zeros(K)
+            worst = (float(m[i]), c.name, int(c.joints[col[i]]) + 1, float(sp[i]))
+    ratio = np.zeros(len(traj.s) - 1)
     np.maximum.at(ratio, kk, per_point)
     return Excess(ratio, *worst)
+
+
+def check_points(s: NDArray[np.float64], knots: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The points where the sampled check looks inside the intervals of grid `s`: 7 per interval and
+    every knot that is not a grid point (q\'\'\' jumps there, the excess may peak exactly there); returns
+    (s values (M,), their interval (M,))."""
+    K = len(s) - 1
+    ds = np.diff(s)
+    inner = _inner_knots(s, knots)
+    sp = np.concatenate([(s[:-1, None] + _CHECK_U[None, :] * ds[:, None]).ravel(), inner])
+    kk = np.concatenate([np.repeat(np.arange(K), len(_CHECK_U)),
+                         np.clip(np.searchsorted(s, inner, side="right") - 1, 0, K - 1)])
+    return sp, kk
+
+
+def sample_evaluation(traj: "Trajectory", sp: NDArray[np.float64], sd: NDArray[np.float64],
+                      sdd: NDArray[np.float64], sddd: Optional[NDArray[np.float64]] = None) -> "Evaluation":
+    """The trajectory's quantities at path points `sp` with s' = `sd`, s'' = `sdd` (and s''' = `sddd`
+    for the joint jerk) (all (M,)), for the limits' sampled checks; torques and path dynamics are
+    computed only if a limit asks."""
+    from .constraints import Evaluation
+    from .dynamics import batch_inverse_dynamics, path_dynamics
+
+    path = traj.path
+    d = path.derivatives(sp, 2 if sddd is None else 3)
+    q, dq, ddq = d[0], d[1], d[2]
+    qd = dq * sd[:, None]
+    qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
+    qddd = None if sddd is None else dq * sddd[:, None] + 3.0 * ddq * (sd * sdd)[:, None] + d[3] * (sd**3)[:, None]
+    idf = traj.inverse_dynamics
+
+    def torque():
+        return batch_inverse_dynamics(idf, q, qd, qdd, batched=traj.batched)
+
+    def path_data():
+        return path_dynamics(path, sp, idf, batched=traj.batched)
+
+    return Evaluation(s=sp, sd=sd, sdd=sdd, q=q, dq=dq, ddq=ddq, qd=qd, qdd=qdd, qddd=qddd,
+                      _torque=None if idf is None else torque, _path_data=path_data)
 
 
 def _inner_knots(s: NDArray[np.float64], knots: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -171,9 +222,14 @@ def _inner_knots(s: NDArray[np.float64], knots: NDArray[np.float64]) -> NDArray[
     return knots[np.abs(s[i] - knots) > 1e-15]
 
 
-def refine(s: NDArray[np.float64], bad: NDArray[np.bool_], knots: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
+#: at most this many pieces per interval in one refinement round
+MAX_SPLIT = 16
+
+
+def refine(s: NDArray[np.float64], bad: NDArray[np.bool_], knots: Optional[NDArray[np.float64]] = None,
+           pieces: Optional[NDArray[np.int64]] = None) -> NDArray[np.float64]:
     """`s` with the intervals marked in `bad` (K,) split: at the spline knots inside them if there
-    are any (where q''' jumps), else halved."""
+    are any (where q\'\'\' jumps), else into `pieces` (K,) equal parts (default 2: halved)."""
     new = []
     if knots is not None:
         inner = _inner_knots(s, knots)
@@ -182,5 +238,17 @@ def refine(s: NDArray[np.float64], bad: NDArray[np.bool_], knots: Optional[NDArr
         has_knot = np.zeros(len(s) - 1, dtype=bool)
         has_knot[k] = True
         bad = bad & ~has_knot
-    new.append(0.5 * (s[:-1] + s[1:])[bad])
+    idx = np.flatnonzero(bad)
+    m = np.full(idx.size, 2, dtype=np.int64) if pieces is None else np.clip(pieces[idx], 2, MAX_SPLIT)
+    j = np.repeat(idx, m - 1)
+    u = (np.arange(j.size) - np.repeat(np.cumsum(m - 1) - (m - 1), m - 1) + 1) / np.repeat(m, m - 1)
+    new.append(s[j] + u * (s[j + 1] - s[j]))
     return np.unique(np.concatenate([s, *new]))
+
+
+def split_pieces(ratio: NDArray[np.float64], target: float) -> NDArray[np.int64]:
+    """Pieces per interval so that an excess `ratio` - 1 (K,) falls below `target` (relative): the
+    excess between the points where the limits hold grows with the square of the interval's length, so
+    m = ceil(sqrt(excess / target)), 2..MAX_SPLIT."""
+    excess = np.maximum(ratio - 1.0, 0.0)
+    return np.clip(np.ceil(np.sqrt(excess / target)), 2, MAX_SPLIT).astype(np.int64)

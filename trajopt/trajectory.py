@@ -9,19 +9,12 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from cellio import Motion
-
 from .dynamics import InverseDynamics, batch_inverse_dynamics
 from .limits import Limits
 from .path import Path
+from .samples import Samples
 
-__all__ = ["Samples", "Trajectory"]
-
-
-#: A sampled trajectory is cellplan's one timed-motion type (``cellio.Motion``): t (M,) s; q (M, n) rad;
-#: qd (M, n) rad/s; qdd (M, n) rad/s^2; tau (M, n) N m or None; s, sd, sdd (M,) path coordinate and its
-#: time derivatives; ``save_csv`` writes the trajectory CSV.
-Samples = Motion
+__all__ = ["Samples", "Trajectory"]  # Samples (cellio.Motion) re-exported from trajopt.samples
 
 
 @dataclass
@@ -93,6 +86,15 @@ class Trajectory:
         sd = np.maximum(v0 + a * tau, 0.0)
         return s, sd, a.copy()
 
+    def check_samples(self):
+        """(s, s', s'', s''' or None, interval) at the points of the sampled limit check
+        (:func:`trajopt.grid.check_points`), exact for the constant s'' of each interval."""
+        from .grid import check_points
+
+        sp, kk = check_points(self.s, self.path.knots)
+        bs = np.maximum(self.b[kk] + 2.0 * self.a[kk] * (sp - self.s[kk]), 0.0)
+        return sp, np.sqrt(bs), self.a[kk], None, kk
+
     def sample(self, dt: float = 1e-3, with_torque: bool = True) -> Samples:
         """Sample at t = 0, dt, 2 dt, ... and at t = duration (s).
 
@@ -111,10 +113,9 @@ class Trajectory:
         """Sample at the given times (s), shape (M,); see :meth:`sample`."""
         t = np.asarray(t, dtype=float)
         s, sd, sdd = self.state_at(t)
-        dq = self.path.dq(s)
-        q = self.path.q(s)
+        q, dq, ddq = self.path.derivatives(s, 2)
         qd = dq * sd[:, None]
-        qdd = dq * sdd[:, None] + self.path.ddq(s) * (sd**2)[:, None]
+        qdd = dq * sdd[:, None] + ddq * (sd**2)[:, None]
         tau = None
         if with_torque and self.inverse_dynamics is not None:
             tau = batch_inverse_dynamics(self.inverse_dynamics, q, qd, qdd, batched=self.batched)
@@ -125,11 +126,9 @@ class Trajectory:
         return self.sample(dt).save_csv(path)
 
     def velocity_limit_curve(self, s: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
-        """Max s' allowed by the velocity limits at `s` (default: the grid); inf where unbounded."""
-        from .velocity import velocity_bound
-
+        """Max s' allowed by the speed limits at `s` (default: the grid); inf where unbounded."""
         s = self.s if s is None else np.asarray(s, dtype=float)
-        bmax, _ = velocity_bound(self.path.dq(s), self.limits.velocity)
+        bmax, _ = self.limits.speed_bound(*self.path.derivatives(s, 1))
         return np.sqrt(bmax)
 
     def __repr__(self) -> str:

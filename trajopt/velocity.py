@@ -1,5 +1,5 @@
-"""Velocity limits along a path: the largest s'^2 they allow at given s, and where to check them
-inside the grid intervals (s'^2 is linear in s on an interval, the bound is curved)."""
+"""Speed limits along a path: the largest s'^2 the joint velocity limits allow at given s, and where to
+check any speed limit inside the grid intervals (s'^2 is linear in s on an interval, the bound is curved)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,24 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["velocity_bound", "VelocityPoints", "velocity_points"]
+__all__ = ["velocity_bound", "VelocityPoints", "velocity_points", "velocity_caps"]
+
+
+@njit(cache=True)
+def _velocity_bound(dq, lo, hi, bmax, joint):  # pragma: no cover - compiled
+    for k in range(dq.shape[0]):
+        m, jm = 0.0, -1
+        for j in range(dq.shape[1]):
+            d = dq[k, j]
+            r = d / hi[j] if d > 0 else d / lo[j]
+            r *= r
+            if r > m:
+                m, jm = r, j
+        bmax[k] = 1.0 / m if m > 0 else np.inf
+        joint[k] = jm
 
 
 def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -18,18 +33,14 @@ def velocity_bound(dq: NDArray[np.float64], vel: Optional[NDArray[np.float64]]) 
     dq: (K+1, n) q'(s); vel: (2, n) [lower; upper] rad/s or None. Returns ((K+1,), (K+1,)); inf and
     -1 where no joint moves or there are no velocity limits.
     """
-    K1, n = dq.shape
+    K1 = dq.shape[0]
     if vel is None:
         return np.full(K1, np.inf), np.full(K1, -1, dtype=np.int64)
     # (q'_i / v_i)^2 with v_i the bound on q'_i's side: s'^2 <= 1 / max_i of it
-    use = np.where(dq > 0, 1.0 / vel[1], -1.0 / vel[0])
-    r = dq * use
-    r *= r
-    j = np.argmax(r, axis=1)
-    m = r[np.arange(K1), j]
-    with np.errstate(divide="ignore"):
-        bmax = 1.0 / m
-    return bmax, np.where(m > 0, j, -1)
+    bmax, joint = np.empty(K1), np.empty(K1, dtype=np.int64)
+    _velocity_bound(np.ascontiguousarray(dq, dtype=float), np.ascontiguousarray(vel[0], dtype=float),
+                    np.ascontiguousarray(vel[1], dtype=float), bmax, joint)
+    return bmax, joint
 
 
 @dataclass(frozen=True)
@@ -45,10 +56,12 @@ class VelocityPoints:
 
 
 def velocity_points(
-    path, s: NDArray[np.float64], vel: Optional[NDArray[np.float64]], rtol: float = 1e-3,
-    dq: Optional[NDArray[np.float64]] = None, ddq: Optional[NDArray[np.float64]] = None,
+    path, s: NDArray[np.float64], limits, rtol: float = 1e-3,
+    q: Optional[NDArray[np.float64]] = None, dq: Optional[NDArray[np.float64]] = None,
+    ddq: Optional[NDArray[np.float64]] = None,
 ) -> VelocityPoints:
-    """Where to check velocity inside the intervals of grid `s` (K+1,).
+    """Where to check the speed limits of `limits` (:class:`trajopt.Limits`, its
+    :meth:`~trajopt.Limits.speed_bound`) inside the intervals of grid `s` (K+1,).
 
     s'^2 is linear in s on an interval while the velocity bound bmax(s) = min_i v_i^2 / q'_i(s)^2
     is curved (mostly convex), so a profile meeting it at the interval ends can overshoot in
@@ -57,19 +70,21 @@ def velocity_points(
     interval lies in one spline piece). A candidate is kept where the chord of bmax between its
     neighbouring check points exceeds bmax there by more than `rtol` (relative), i.e. where a
     profile at the limit at the checked points would overshoot by more than that; extrema are
-    always kept. `dq`, `ddq`: q', q'' at `s` when already known. Returns a :class:`VelocityPoints`.
+    always kept. `q`, `dq`, `ddq`: q, q', q'' at `s` when already known. Returns a :class:`VelocityPoints`
+    (``joint`` there is the row of :meth:`trajopt.Limits.speed_rows` that sets the bound).
     """
     e = np.zeros(0, dtype=np.int64)
-    if vel is None:
+    if not limits.of_order(1):
         return VelocityPoints(e, np.zeros(0), np.zeros(0), np.zeros(0), e)
     K = len(s) - 1
     ds = np.diff(s)
     kk = np.arange(K)
     u = np.array([0.25, 0.5, 0.75])
     sv = s[:-1, None] + u[None, :] * ds[:, None]  # (K, 3)
-    bq, jq = velocity_bound(path.dq(sv.ravel()), vel)
+    qv, dqv = path.derivatives(sv.ravel(), 1)
+    bq, jq = limits.speed_bound(qv, dqv)
     bq, jq = bq.reshape(K, 3), jq.reshape(K, 3)
-    be, _ = velocity_bound(path.dq(s) if dq is None else dq, vel)
+    be, _ = limits.speed_bound(path.q(s) if q is None else q, path.dq(s) if dq is None else dq)
     b0, b1 = be[:-1], be[1:]
     over = 1.0 + rtol
     with np.errstate(invalid="ignore"):
@@ -85,7 +100,7 @@ def velocity_points(
     d0, d1 = dd[k_pk, j_pk], dd[k_pk + 1, j_pk]
     u_pk = np.clip(d0 / (d0 - d1), 0.0, 1.0)
     s_pk = s[k_pk] + u_pk * ds[k_pk]
-    b_pk, j_pk2 = velocity_bound(path.dq(s_pk), vel)
+    b_pk, j_pk2 = limits.speed_bound(*path.derivatives(s_pk, 1))
     fin = np.isfinite(b_pk) & (b_pk > 0)
     return VelocityPoints(
         k=np.concatenate([kk[ki], k_pk[fin]]),
@@ -97,35 +112,38 @@ def velocity_points(
 
 
 def velocity_caps(
-    dq: NDArray[np.float64],
-    vel: Optional[NDArray[np.float64]],
+    bound: tuple[NDArray[np.float64], NDArray[np.int64]],
     vp: Optional[VelocityPoints],
     start_b: float = 0.0,
     end_b: float = 0.0,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """The largest s'^2 at each grid point ((K+1,), 1/s^2) and the joint that sets it (0-based, -1:
-    none): the velocity bound there (:func:`velocity_bound` of ``dq`` (K+1, n)), lowered so that
-    every interior check of `vp` holds.
+    """The largest s'^2 at each grid point ((K+1,), 1/s^2) and the speed row that sets it (-1: none):
+    the speed bound there (`bound` = (bmax, row), :meth:`trajopt.Limits.speed_bound` at the grid),
+    lowered so that every interior check of `vp` holds.
 
     On interval k, s'^2 is linear, so at the check s_u it is (1 - u) b_k + u b_{k+1}. With the bounds
-    at the two ends scaled by one factor lam = bmax(s_u) / ((1 - u) bmax_k + u bmax_{k+1}) (when
+    at the two ends (each first lowered to what the check alone allows there, bmax(s_u) / (1 - u) and
+    bmax(s_u) / u) scaled by one factor lam = bmax(s_u) / ((1 - u) bmax_k + u bmax_{k+1}) (when
     below 1), b_k <= lam bmax_k and b_{k+1} <= lam bmax_{k+1} imply the check: the interval's
     velocity bound becomes two simple bounds (a lattice form: larger speeds elsewhere never hurt,
     which the reachability solver needs), losing only the curvature of bmax between the points. A
     fixed boundary value (b_0 = start_b, b_K = end_b) leaves the whole check to the other end. An end
     without a bound (no joint moves there) gets bmax(s_u) itself.
     """
-    bmax, vj = velocity_bound(dq, vel)
+    bmax, vj = bound
     if vp is None or vp.k.size == 0:
         return bmax, vj
     K = len(bmax) - 1
     k, u, c = vp.k, vp.u, vp.bmax
     b0, b1 = bmax[k], bmax[k + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
-        chord = (1.0 - u) * b0 + u * b1
+        # the check alone bounds b_k by c / (1 - u) and b_{k+1} by c / u: an end bound far above that
+        # (q' almost zero there, e.g. at a cusp) would otherwise scale the other end's bound to nothing
+        b0c, b1c = np.minimum(b0, c / (1.0 - u)), np.minimum(b1, c / u)
+        chord = (1.0 - u) * b0c + u * b1c
         lam = np.where(np.isfinite(chord), np.minimum(1.0, c / chord), 1.0)
-        cap0 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b0, c)
-        cap1 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b1, c)
+        cap0 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b0c, c)
+        cap1 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b1c, c)
         first, last = k == 0, k == K - 1
         cap1 = np.where(first, (c - (1.0 - u) * start_b) / u, cap1)
         cap0 = np.where(last, (c - u * end_b) / (1.0 - u), cap0)

@@ -1,7 +1,9 @@
-"""The trajectory CSV format: ``cellio``'s one reader and writer of it, under trajopt's names.
+"""A sampled trajectory (:class:`Samples`, cellplan's one timed-motion type ``cellio.Motion``) and its
+CSV format, on ``cellio``'s one reader and writer of it, under trajopt's names.
 
 CSV: one header line ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun]`` then one row per sample:
 time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques (N m, optional).
+The joint jerk ``qddd`` of a jerk-limited trajectory is not in the CSV.
 """
 
 from __future__ import annotations
@@ -9,7 +11,11 @@ from __future__ import annotations
 from cellio import Motion, read_trajectory, write_trajectory
 from cellio.atomic import PathLike
 
-__all__ = ["save_csv", "load_csv"]
+__all__ = ["Samples", "save_csv", "load_csv"]
+
+#: A sampled trajectory: t (M,) s; q (M, n) rad; qd (M, n) rad/s; qdd (M, n) rad/s^2; tau (M, n) N m or
+#: None; s, sd, sdd (M,) path coordinate and its time derivatives; qddd (M, n) rad/s^3 or None.
+Samples = Motion
 
 
 def save_csv(samples: Motion, path: PathLike) -> str:

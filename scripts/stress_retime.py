@@ -1,0 +1,3 @@
+"""`python scripts/stress_retime.py ...` = `cellplan stress-retime ...` (cellplan.commands.stress_retime)."""
+from cellplan.cli import run
+raise SystemExit(run("stress-retime", program="stress_retime.py"))
