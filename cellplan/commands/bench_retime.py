@@ -26,17 +26,14 @@ recomputed from the sampled q, qd, qdd); 1.000 = at the limit.
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import statistics
-import sys
 import time
-from pathlib import Path as FsPath
 
 import numpy as np
 
-sys.path.insert(0, str(FsPath(__file__).resolve().parent))
-sys.path.insert(0, str(FsPath(__file__).resolve().parents[1]))
 from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 import trajopt
@@ -185,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jerk", type=float, nargs="*", default=[], help="jerk limits (rad/s^3) of the jerk table")
     ap.add_argument("--jerk-grids", type=int, nargs="+", default=[1000])
     ap.add_argument("--out", default="out/bench_retime.json")
-    args = ap.parse_args()
-    if args.repeat < 1 or min(args.torque_scales) <= 0 or args.gamma < 0:
+    args = ap.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
+    if args.repeat < 1 or not min(args.torque_scales) > 0 or not (math.isfinite(args.gamma) and args.gamma >= 0):
         fail("--repeat must be >= 1, every --torque-scales value positive and --gamma >= 0")
     import toppra as ta
 

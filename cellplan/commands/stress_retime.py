@@ -18,14 +18,10 @@ from __future__ import annotations
 
 import os
 import platform
-import sys
 import time
-from pathlib import Path as FsPath
 
 import numpy as np
 
-sys.path.insert(0, str(FsPath(__file__).resolve().parent))
-sys.path.insert(0, str(FsPath(__file__).resolve().parents[1]))
 from cellplan.common import Parser, fail, out_json_or_fail, write_json
 
 from envs import Robot
@@ -91,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jerk", type=float, default=200.0, help="jerk limit of every joint, rad/s^3")
     ap.add_argument("--robot", default="irb140")
     ap.add_argument("--out", default="out/stress_retime.json")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
+    out_json_or_fail(args.out, "--out")
     if args.count < 1 or args.jerk_every < 1 or not args.jerk > 0:
         fail("--count and --jerk-every must be >= 1 and --jerk positive")
     try:
