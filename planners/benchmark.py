@@ -112,6 +112,7 @@ class BenchmarkResult:
             if runs:
                 t = np.array([r["planning_time"] for r in runs])
                 call = np.array([r["call_time"] for r in runs])
+                call_cpu = np.array([r["call_cpu_time"] for r in runs])
                 ok = np.array([r["solved"] for r in runs], dtype=bool)
                 solved = [r for r in runs if r["solved"]]
                 rechecked = [r["recheck_accepted"] for r in solved if r.get("recheck_accepted") is not None]
@@ -120,7 +121,8 @@ class BenchmarkResult:
                     "time_mean": float(t.mean()), "time_max": float(t.max()), "time_min": float(t.min()),
                     "time_median": float(np.median(t)), "time_p95": float(np.percentile(t, 95)),
                     "call_median": float(np.median(call)), "call_p95": float(np.percentile(call, 95)),
-                    "call_mean": float(call.mean()),
+                    "call_mean": float(call.mean()), "call_cpu_median": float(np.median(call_cpu)),
+                    "call_cpu_p95": float(np.percentile(call_cpu, 95)),
                     "rechecked": len(rechecked), "recheck_accepted": int(sum(rechecked)),
                     "checks_mean": float(np.mean([r["checks_planning"] for r in runs])),
                     "length_mean": _mean([r["length"] for r in solved]),
@@ -199,19 +201,20 @@ class BenchmarkResult:
         )
         lines += ["", f"The whole call -- planning alone (solve) and the whole call after the input checks "
                       f"(planners.planning.run: solve, simplification, dense re-check by {cfg.get('verifier', '-')}, "
-                      f"interpolation), seconds; source: own loop"
+                      f"interpolation), ms of wall clock, and the call's CPU time (this thread); source: own loop"
                       + (f"; accepted: paths re-checked by {cfg['recheck']} at 0.2 deg in a separate pass"
                          if cfg.get("recheck") else ""),
                   f"{'Planner':<16}{'runs':>5}{'solve med':>10}{'solve p95':>10}{'call med':>10}{'call p95':>10}"
-                  f"{'solved':>8}{'accepted':>10}"]
+                  f"{'CPU med':>9}{'CPU p95':>9}{'solved':>8}{'accepted':>10}"]
         for name in cfg["planners"]:
             own = s[name].get("own")
             if not own:
                 continue
             accepted = f"{own['recheck_accepted']}/{own['rechecked']}" if cfg.get("recheck") else "-"
-            lines.append(f"{name:<16}{own['runs']:>5}{own['time_median']:>10.5f}{own['time_p95']:>10.5f}"
-                         f"{own['call_median']:>10.5f}{own['call_p95']:>10.5f}"
-                         f"{own['runs'] - own['not_found']:>8}{accepted:>10}")
+            ms = [1e3 * own[k] for k in ("time_median", "time_p95", "call_median", "call_p95", "call_cpu_median",
+                                         "call_cpu_p95")]
+            lines.append(f"{name:<16}{own['runs']:>5}{ms[0]:>10.3f}{ms[1]:>10.3f}{ms[2]:>10.3f}{ms[3]:>10.3f}"
+                         f"{ms[4]:>9.3f}{ms[5]:>9.3f}{own['runs'] - own['not_found']:>8}{accepted:>10}")
         notes = [f"{k}: {v}" for k, v in self.unavailable.items()]
         if notes:
             lines += ["", "Notes:"] + [f"  {n}" for n in notes]
@@ -372,12 +375,13 @@ def _own_runs(request: PlanRequest, count: int, bar) -> tuple[list[dict], list[n
     for i in range(count):
         bar.set_postfix_str(f"{request.planner} (planners.plan)")
         seeded = request.replace(seed=None if request.seed is None else request.seed + i)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         r = run(seeded)
-        call = time.perf_counter() - t0
+        call, call_cpu = time.perf_counter() - t0, time.thread_time() - c0
         paths.append(r.path)
         records.append({
             "solved": r.solved, "status": r.status, "planning_time": r.planning_time, "call_time": call,
+            "call_cpu_time": call_cpu,
             "verifier": r.verifier,
             "checks": r.checks, "checks_planning": r.checks_by_step.get("planning", 0),
             "states_before": r.states_before_simplify, "states_after": r.states_after_simplify,

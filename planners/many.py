@@ -6,9 +6,11 @@ module, as ``learning.dataset.ray_session`` gives).
 Every query's seed is its own (``seed + i``), so the results do not depend on how many processes
 planned them, nor in which order they finished. Each worker builds its own checker once: one of the
 same backend, robot, scene and margin through the factory (``envs.make_checker``) when the checker
-declares a factory backend (``abilities.backend``), else a pickled copy of the checker. Workers are
-started with ``spawn`` (a fresh interpreter: the parent's numba and OpenMP threads are not forked);
-``PlanPool`` keeps them for many batches, ``plan_many`` starts and stops one for a single batch.
+declares a factory backend (``abilities.backend``), else a copy of the checker. Workers are forked
+where the system can fork (Linux: no re-import, no main-module guard needed; a factory-built fast
+checker has one numba thread, so no worker enters an OpenMP parallel region, which is not fork-safe),
+else spawned. ``PlanPool`` keeps them for many batches, ``plan_many`` starts and stops one for a
+single batch.
 """
 
 from __future__ import annotations
@@ -120,7 +122,8 @@ class PlanPool:
         if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
             raise ValueError(f"processes must be a positive integer, got {processes!r}")
         self.checker, self.processes = checker, processes
-        self._pool = ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context("spawn"),
+        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+        self._pool = ProcessPoolExecutor(max_workers=processes, mp_context=multiprocessing.get_context(method),
                                          initializer=_init_worker, initargs=(checker_spec(checker),))
 
     def warm_up(self) -> None:
@@ -163,6 +166,39 @@ def plan_many(checker: "CollisionChecker", starts, goals, *, processes: int | No
         return pool.plan_many(starts, goals, seed=seed, **plan_kwargs)
 
 
+def random_queries(checker: "CollisionChecker", count: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` start/goal pairs ((count, n) rad each) drawn uniformly in the joint limits among the
+    configurations ``checker`` calls valid (numpy Generator ``seed``)."""
+    rng = np.random.default_rng(seed)
+    robot, found = checker.robot, []
+    while sum(len(f) for f in found) < 2 * count:
+        Q = rng.uniform(robot.lower, robot.upper, size=(4 * count, robot.dof))
+        found.append(Q[checker.is_valid_batch(Q)])
+    Q = np.concatenate(found)[: 2 * count]
+    return Q[:count], Q[count:]
+
+
+def throughput(checker: "CollisionChecker", starts, goals, processes: int, seed: int = 0, **plan_kwargs) -> dict:
+    """Queries per second of ``plan_many`` over ``processes`` warm workers (started and checker built
+    before the clock starts; 1: in this process), with the solved count and the wall time."""
+    import time
+
+    if processes == 1:
+        plan_many(checker, starts[:1], goals[:1], processes=1, seed=seed, **plan_kwargs)  # load everything
+        t0 = time.perf_counter()
+        plans = plan_many(checker, starts, goals, processes=1, seed=seed, **plan_kwargs)
+        wall = time.perf_counter() - t0
+    else:
+        with PlanPool(checker, processes) as pool:
+            pool.warm_up()
+            pool.plan_many(starts[: 2 * processes], goals[: 2 * processes], seed=seed, **plan_kwargs)
+            t0 = time.perf_counter()
+            plans = pool.plan_many(starts, goals, seed=seed, **plan_kwargs)
+            wall = time.perf_counter() - t0
+    return {"processes": processes, "queries": len(plans), "solved": sum(p.solved for p in plans),
+            "wall_s": wall, "per_s": len(plans) / wall, "per_s_per_process": len(plans) / wall / processes}
+
+
 def _ray_chunk(spec: tuple, task: tuple) -> list:
     """One Ray task: build this ``plan_many`` call's checker once per worker (``spec``: (call token,
     checker spec)), then plan the chunk."""
@@ -173,4 +209,4 @@ def _ray_chunk(spec: tuple, task: tuple) -> list:
     return _plan_chunk(task)
 
 
-__all__ = ["CHUNK", "PlanPool", "build_checker", "checker_spec", "plan_many"]
+__all__ = ["CHUNK", "PlanPool", "build_checker", "checker_spec", "plan_many", "random_queries", "throughput"]
