@@ -1,6 +1,8 @@
 """Many straight motions checked at once: the dense re-check of a whole path and the edge checks of a
-simplification pass, each as one ``is_valid_batch`` call when the checker declares compiled batches
-(``checker.abilities.batch_checks``: the fast backend), else motion by motion with the same states.
+simplification pass, each as one ``motions_valid`` call when the checker declares motion batches
+(``checker.abilities.motion_batches``: the fast backend, raked per motion), else as one
+``is_valid_batch`` call over all their states when it declares compiled batches (``batch_checks``),
+else motion by motion with the same states.
 
 Two state counts, as the two kinds of check define them (both ends of every motion included):
 
@@ -37,6 +39,9 @@ def motion_states(A: np.ndarray, B: np.ndarray, steps: np.ndarray) -> tuple[np.n
 
 
 def _batch_verdicts(checker: "CollisionChecker", A: np.ndarray, B: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Each motion's verdict in one call: ``motions_valid`` where declared, else one state batch."""
+    if checker.abilities.motion_batches:
+        return checker.motions_valid(A, B, steps)
     Q, first = motion_states(A, B, steps)
     valid = checker.is_valid_batch(Q)
     return np.logical_and.reduceat(valid, first)
@@ -50,7 +55,7 @@ def segments_valid(checker: "CollisionChecker", P: np.ndarray, step: float) -> n
     P = np.asarray(P, dtype=float)
     if len(P) < 2:
         return np.zeros(0, dtype=bool)
-    if not checker.abilities.batch_checks:
+    if not (checker.abilities.batch_checks or checker.abilities.motion_batches):
         return np.array([checker.motion_valid(a, b, step) for a, b in zip(P[:-1], P[1:])], dtype=bool)
     largest = np.abs(np.diff(P, axis=0)).max(axis=1)
     steps = np.maximum(1, np.ceil(largest / step)).astype(np.int64)
@@ -69,7 +74,7 @@ def edges_valid(checker: "CollisionChecker", A: np.ndarray, B: np.ndarray, resol
     D = B - A
     euclid = np.sqrt((D * D).sum(axis=1))
     steps = np.maximum(1, np.ceil(euclid / resolution)).astype(np.int64)
-    if checker.abilities.batch_checks:
+    if checker.abilities.batch_checks or checker.abilities.motion_batches:
         return _batch_verdicts(checker, A, B, steps)
     if checker.abilities.edge_checks:
         return np.array([checker.edge_valid(a, b, resolution) for a, b in zip(A, B)], dtype=bool)

@@ -2,8 +2,9 @@
 Python (everything else: the callbacks' glue, the request, numpy, the post-processing's bookkeeping).
 
 ``profile_plan`` runs the same query ``runs`` times twice: plainly, for the call's wall-clock and CPU
-time and each step's time (``Plan.planning_time`` and ``Plan.step_times``), and under ``cProfile``,
-whose own time per function (``tottime``) is summed by where the function lives: the compiled kernels
+time and each step's time (``Plan.planning_time`` and ``Plan.step_times``), and under ``cProfile``
+(timed by this thread's CPU clock, so waiting for a core on a busy machine counts nowhere), whose own
+time per function (``tottime``) is summed by where the function lives: the compiled kernels
 (``envs.collision.fast.kernels`` and ``gjk``: numba dispatchers, which cProfile sees as Python
 functions, their argument unboxing included), OMPL (cProfile does not see nanobind's methods, so their
 C++ work counts in the own time of the few functions that call the bindings, ``OMPL_CALLERS``, their
@@ -63,7 +64,7 @@ def profile_plan(checker, start, goal, runs: int = 100, planner: str = "RRTConne
         plans.append(plan(checker, start, goal, planner=planner, seed=seed + i, **plan_kwargs))
         cpu.append(time.thread_time() - c0)
         wall.append(time.perf_counter() - t0)
-    profiler = cProfile.Profile()
+    profiler = cProfile.Profile(time.thread_time)
     profiler.enable()
     for i in range(runs):
         plan(checker, start, goal, planner=planner, seed=seed + i, **plan_kwargs)
@@ -126,7 +127,7 @@ def table(result: dict) -> str:
         f"whole call: wall median {c['wall_median_ms']:.3f} ms (p95 {c['wall_p95_ms']:.3f}), "
         f"CPU median {c['cpu_median_ms']:.3f} ms (p95 {c['cpu_p95_ms']:.3f})",
         "steps (median ms): " + ", ".join(f"{k} {v:.3f}" for k, v in result["steps"].items()),
-        f"profiled time ({result['profiled_ms_per_call']:.3f} ms per call under cProfile): "
+        f"profiled CPU time ({result['profiled_ms_per_call']:.3f} ms per call under cProfile): "
         + ", ".join(f"{k} {v:.0%}" for k, v in s.items()),
     ]
     if result["edge_overhead_us"] is not None:

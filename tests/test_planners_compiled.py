@@ -131,3 +131,26 @@ def test_plan_many_names_the_query_with_a_bad_start(fast):
         planners.plan_many(fast, starts, np.array([GOAL, GOAL]), processes=1)
     with pytest.raises(ValueError, match=r"starts and goals must both be \(m, 6\)"):
         planners.plan_many(fast, starts, GOAL, processes=1)
+
+
+class StatesOnly:
+    """The fast backend declaring compiled state batches but no motion batches: planners then build
+    the motions' states themselves (``planners.batch_checks.motion_states``)."""
+
+    abilities = envs.Abilities(batch_checks=True)
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+def test_a_batch_of_states_decides_as_a_batch_of_motions(fast, rng):
+    lo, hi = fast.robot.lower, fast.robot.upper
+    P = rng.uniform(lo, hi, size=(41, 6))
+    P[1:] = np.clip(P[:-1] + rng.normal(scale=0.3, size=(40, 6)), lo, hi)
+    by_motion = segments_valid(fast, P, DENSE)
+    assert 0 < by_motion.sum() < len(by_motion)
+    np.testing.assert_array_equal(segments_valid(StatesOnly(fast), P, DENSE), by_motion)
+    np.testing.assert_array_equal(edges_valid(StatesOnly(fast), P[:-1], P[1:], 0.05), edges_valid(fast, P[:-1], P[1:], 0.05))

@@ -46,7 +46,9 @@ class Abilities:
     Euclidean joint-space norm, rad, both ends) in one call, without input checks (the planners'
     motion validator uses it). ``batch_checks``: ``is_valid_batch`` runs compiled, so one batch of m
     rows costs far less than m ``is_valid`` calls (planners then check whole paths and edge sets as
-    one batch). ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
+    one batch). ``motion_batches``: it has ``motions_valid(A, B, steps) -> (m,) bool``, deciding the
+    straight motions ``A[j] -> B[j]`` ((m, n) rad) at ``steps[j]`` equal segments each (ends included)
+    in one call, without input checks (planners prefer it to a batch of states they build). ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
     planned with this checker before it is returned, or None when the checker's own dense re-check
     is enough; that verifier is built by ``envs.collision.factory.make_verifier`` for the same robot,
     scene and margin, and closed by whoever built it."""
@@ -54,6 +56,7 @@ class Abilities:
     backend: str = ""
     edge_checks: bool = False
     batch_checks: bool = False
+    motion_batches: bool = False
     verify_with: str | None = None
 
 

@@ -53,7 +53,7 @@ class FastChecker:
     external resources; ``close()`` and the context manager exist for the protocol.
     """
 
-    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True)
+    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True, motion_batches=True)
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
                  threads: int = 1):
@@ -182,6 +182,16 @@ class FastChecker:
         valid, count = kernels.check_edge(np.array(q0, dtype=float), np.array(q1, dtype=float), resolution, *self._args)
         self.checks += count
         return bool(valid)
+
+    def motions_valid(self, A, B, steps) -> np.ndarray:
+        """Whether each straight motion ``A[j] -> B[j]`` ((m, n) finite rad) is valid at ``steps[j]`` + 1
+        equally spaced states (ends included; (m,) integers >= 1), checked raked as ``motion_valid``
+        checks, all m in one compiled call: (m,) bool. No input checks: for the planners' dense
+        re-check and simplification (``planners.batch_checks``)."""
+        A, B = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float)
+        out = np.empty(len(A), dtype=np.bool_)
+        self.checks += kernels.check_motions(A, B, np.ascontiguousarray(steps, dtype=np.int64), out, *self._args)
+        return out
 
     def why_invalid(self, q) -> str | None:
         """One sentence saying why ``q`` is invalid (the joint outside its limit, or the deepest

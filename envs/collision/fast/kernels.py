@@ -421,3 +421,20 @@ def check_segment(a, b, resolution, dh, lower, upper, link, kind, radius, local,
     steps = max(1, int(math.ceil(largest / resolution)))
     return check_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
                         skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin)
+
+
+@njit(cache=True)
+def check_motions(A, B, steps, out, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                  skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``out[j]`` = whether the straight motion ``A[j] -> B[j]`` ((m, n) each) is valid at its
+    ``steps[j]`` + 1 states (``check_motion``: raked, both ends, stopping at the first invalid state),
+    for every j, in one call: a whole path's dense re-check, or a simplification pass's edges. Returns
+    the number of states checked."""
+    total = 0
+    for j in range(A.shape[0]):
+        valid, count = check_motion(A[j], B[j], steps[j], dh, lower, upper, link, kind, radius, local, dims,
+                                    bound, pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts,
+                                    slo, shi, margin)
+        out[j] = valid
+        total += count
+    return total
