@@ -154,3 +154,15 @@ def test_a_batch_of_states_decides_as_a_batch_of_motions(fast, rng):
     assert 0 < by_motion.sum() < len(by_motion)
     np.testing.assert_array_equal(segments_valid(StatesOnly(fast), P, DENSE), by_motion)
     np.testing.assert_array_equal(edges_valid(StatesOnly(fast), P[:-1], P[1:], 0.05), edges_valid(fast, P[:-1], P[1:], 0.05))
+
+
+def test_the_profile_splits_a_call_into_ompl_kernels_and_python(fast):
+    from planners.profiling import profile_plan, table
+
+    result = profile_plan(fast, START, GOAL, runs=3)
+    assert result["solved"] == 3 and result["verifier"] == ["fast"]
+    assert sum(result["shares"].values()) == pytest.approx(1.0)
+    assert result["shares"]["kernels"] > 0.1 and result["shares"]["OMPL"] > 0 and result["shares"]["Python"] > 0
+    assert {"planning", "smoothBSpline", "verify"} <= set(result["steps"])
+    assert result["call"]["cpu_median_ms"] > result["steps"]["planning"] > 0
+    assert result["edge_overhead_us"] is not None and "per edge" in table(result)
