@@ -116,7 +116,7 @@ class ProtocolOnly:
     """A collision checker that offers the ``CollisionChecker`` members and nothing else (it asks a
     World, but the env cannot reach anything beyond the protocol through it)."""
 
-    MEMBERS = {"robot", "scene", "checks", "set_scene", "is_valid", "is_valid_batch", "motion_valid",
+    MEMBERS = {"robot", "scene", "checks", "abilities", "set_scene", "is_valid", "is_valid_batch", "motion_valid",
                "why_invalid", "clearance", "close", "__enter__", "__exit__"}
 
     def __init__(self, robot, scene, **options):
