@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import atexit
 import contextlib
+import threading
 from collections import OrderedDict
 from typing import TYPE_CHECKING, Iterator
 
@@ -31,6 +32,7 @@ KEEP_CHECKERS = 8
 
 _KEPT: "OrderedDict[CollisionChecker, dict[tuple, Setup]]" = OrderedDict()
 _LENT: set[int] = set()
+_LOCK = threading.Lock()  # lending and giving back, from any thread
 
 
 @contextlib.contextmanager
@@ -39,21 +41,28 @@ def borrowed_setup(checker: "CollisionChecker", resolution: float, optimize: boo
     kept from an earlier query when there is one; cleared (kept) or released (not kept) after the block."""
     edge = checker.abilities.edge_checks and planner not in LAST_VALID_PLANNERS
     key = (float(resolution), bool(optimize), edge)
-    try:
-        kept = _kept_for(checker)
-    except TypeError:  # an unhashable checker: nothing is kept for it
-        kept = None
-    setup = kept.get(key) if kept is not None else None
-    if setup is None or id(setup) in _LENT:
+    with _LOCK:
+        try:
+            kept = _kept_for(checker)
+        except TypeError:  # an unhashable checker: nothing is kept for it
+            kept = None
+        setup = kept.get(key) if kept is not None else None
+        if setup is not None and id(setup) not in _LENT:
+            _LENT.add(id(setup))
+        else:
+            setup = None
+    if setup is None:
         setup = make_setup(checker, resolution, optimize=optimize, planner=planner)
-        if kept is not None:
-            kept.setdefault(key, setup)
+        with _LOCK:
+            if kept is not None and key not in kept:
+                kept[key] = setup
+            _LENT.add(id(setup))
     keep = kept is not None and kept.get(key) is setup
-    _LENT.add(id(setup))
     try:
         yield setup
     finally:
-        _LENT.discard(id(setup))
+        with _LOCK:
+            _LENT.discard(id(setup))
         if keep:
             with contextlib.suppress(Exception):
                 setup.ss.clear()
@@ -76,6 +85,11 @@ def _kept_for(checker) -> dict[tuple, Setup]:
 
 def release_all() -> None:
     """Release every kept set-up (the next query builds a new one)."""
+    with _LOCK:
+        _release_all()
+
+
+def _release_all() -> None:
     for kept in list(_KEPT.values()):
         for setup in kept.values():
             if id(setup) not in _LENT:
