@@ -166,3 +166,20 @@ def test_the_profile_splits_a_call_into_ompl_kernels_and_python(fast):
     assert {"planning", "smoothBSpline", "verify"} <= set(result["steps"])
     assert result["call"]["cpu_median_ms"] > result["steps"]["planning"] > 0
     assert result["edge_overhead_us"] is not None and "per edge" in table(result)
+
+
+def test_plan_script_verifies_with_pybullet_on_request(tmp_path, capsys):
+    from planners.cli import plan_main
+    from planners.io import read_path_csv
+
+    (tmp_path / "start").write_text(" ".join(repr(float(v)) for v in START))
+    (tmp_path / "goal").write_text(" ".join(repr(float(v)) for v in GOAL))
+    paths = {}
+    for verifier in (None, "bullet"):
+        out = tmp_path / f"{verifier}.csv"
+        argv = ["--scene", "benchmark", "--start", str(tmp_path / "start"), "--goal", str(tmp_path / "goal"),
+                "--seed", "1", "--out", str(out)] + (["--verifier", verifier] if verifier else [])
+        assert plan_main(argv) == 0
+        paths[verifier] = read_path_csv(out, n=6)
+        assert f"re-checked at 0.2 deg by {verifier or 'fast'}" in capsys.readouterr().out
+    np.testing.assert_array_equal(paths[None], paths["bullet"])

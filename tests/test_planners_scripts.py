@@ -10,7 +10,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import scenes
@@ -45,11 +44,6 @@ def test_plan_script_writes_a_valid_path(query):
         assert all(world.motion_valid(a, b, math.radians(0.2)) for a, b in zip(P[:-1], P[1:]))
     assert "leak" not in out.stderr
     assert "re-checked at 0.2 deg by fast" in out.stdout  # the fast backend's own dense re-check
-    again = run(PLAN, "--scene", "benchmark", "--start", "start", "--goal", "goal", "--seed", "1",
-                "--verifier", "bullet", "--out", "bullet.csv", cwd=query)
-    assert again.returncode == 0, again.stderr
-    assert "re-checked at 0.2 deg by bullet" in again.stdout
-    assert np.array_equal(read_path_csv(query / "bullet.csv", n=6), P)
 
 
 @pytest.mark.parametrize(
