@@ -11,7 +11,7 @@ import pytest
 
 import envs
 import scenes
-from envs import ArmReachEnv, CollisionChecker, World
+from envs import Abilities, ArmReachEnv, CollisionChecker, World
 from envs.collision.bullet.client import pybullet as p
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,9 +114,11 @@ def test_the_env_draws_random_scenes_clear_of_its_robot_and_v0_keeps_its_boxes()
 # ---------------------------------------------------------------------- any collision checker
 class ProtocolOnly:
     """A collision checker that offers the ``CollisionChecker`` members and nothing else (it asks a
-    World, but the env cannot reach anything beyond the protocol through it)."""
+    World, but the env cannot reach anything beyond the protocol through it); its abilities declare
+    nothing beyond the protocol."""
 
-    MEMBERS = {"robot", "scene", "checks", "abilities", "set_scene", "is_valid", "is_valid_batch", "motion_valid",
+    abilities = Abilities()
+    MEMBERS = {"robot", "scene", "checks", "set_scene", "is_valid", "is_valid_batch", "motion_valid",
                "why_invalid", "clearance", "close", "__enter__", "__exit__"}
 
     def __init__(self, robot, scene, **options):
