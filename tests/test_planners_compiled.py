@@ -131,3 +131,55 @@ def test_plan_many_names_the_query_with_a_bad_start(fast):
         planners.plan_many(fast, starts, np.array([GOAL, GOAL]), processes=1)
     with pytest.raises(ValueError, match=r"starts and goals must both be \(m, 6\)"):
         planners.plan_many(fast, starts, GOAL, processes=1)
+
+
+class StatesOnly:
+    """The fast backend declaring compiled state batches but no motion batches: planners then build
+    the motions' states themselves (``planners.batch_checks.motion_states``)."""
+
+    abilities = envs.Abilities(batch_checks=True)
+
+    def __init__(self, inner):
+        self._inner = inner
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+def test_a_batch_of_states_decides_as_a_batch_of_motions(fast, rng):
+    lo, hi = fast.robot.lower, fast.robot.upper
+    P = rng.uniform(lo, hi, size=(41, 6))
+    P[1:] = np.clip(P[:-1] + rng.normal(scale=0.3, size=(40, 6)), lo, hi)
+    by_motion = segments_valid(fast, P, DENSE)
+    assert 0 < by_motion.sum() < len(by_motion)
+    np.testing.assert_array_equal(segments_valid(StatesOnly(fast), P, DENSE), by_motion)
+    np.testing.assert_array_equal(edges_valid(StatesOnly(fast), P[:-1], P[1:], 0.05), edges_valid(fast, P[:-1], P[1:], 0.05))
+
+
+def test_the_profile_splits_a_call_into_ompl_kernels_and_python(fast):
+    from planners.profiling import profile_plan, table
+
+    result = profile_plan(fast, START, GOAL, runs=3)
+    assert result["solved"] == 3 and result["verifier"] == ["fast"]
+    assert sum(result["shares"].values()) == pytest.approx(1.0)
+    assert result["shares"]["kernels"] > 0.1 and result["shares"]["OMPL"] > 0 and result["shares"]["Python"] > 0
+    assert {"planning", "smoothBSpline", "verify"} <= set(result["steps"])
+    assert result["call"]["cpu_median_ms"] > result["steps"]["planning"] > 0
+    assert result["edge_overhead_us"] is not None and "per edge" in table(result)
+
+
+def test_plan_script_verifies_with_pybullet_on_request(tmp_path, capsys):
+    from planners.cli import plan_main
+    from planners.io import read_path_csv
+
+    (tmp_path / "start").write_text(" ".join(repr(float(v)) for v in START))
+    (tmp_path / "goal").write_text(" ".join(repr(float(v)) for v in GOAL))
+    paths = {}
+    for verifier in (None, "bullet"):
+        out = tmp_path / f"{verifier}.csv"
+        argv = ["--scene", "benchmark", "--start", str(tmp_path / "start"), "--goal", str(tmp_path / "goal"),
+                "--seed", "1", "--out", str(out)] + (["--verifier", verifier] if verifier else [])
+        assert plan_main(argv) == 0
+        paths[verifier] = read_path_csv(out, n=6)
+        assert f"re-checked at 0.2 deg by {verifier or 'fast'}" in capsys.readouterr().out
+    np.testing.assert_array_equal(paths[None], paths["bullet"])

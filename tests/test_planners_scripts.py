@@ -43,6 +43,7 @@ def test_plan_script_writes_a_valid_path(query):
     with World("irb140", scenes.load("benchmark")) as world:
         assert all(world.motion_valid(a, b, math.radians(0.2)) for a, b in zip(P[:-1], P[1:]))
     assert "leak" not in out.stderr
+    assert "re-checked at 0.2 deg by fast" in out.stdout  # the fast backend's own dense re-check
 
 
 @pytest.mark.parametrize(
