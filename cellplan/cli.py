@@ -28,6 +28,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("retime", "retime", "retime a path into a time-optimal trajectory under the robot's limits"),
     ("export", "export", "a trajectory CSV to an ABB RAPID module or a ROS JointTrajectory"),
     ("benchmark", "benchmark", "benchmark OMPL planners on one query (the thesis' Table 4.1)"),
+    ("bench-plan-many", "bench_plan_many", "plan_many's throughput over processes on random queries"),
     ("profile-plan", "profile_plan", "where a plan() call's time goes: OMPL, the collision kernels, Python"),
     ("render", "render", "render a trajectory or path to a video or contact sheet, or play it in a GUI"),
     ("view", "view", "an interactive 3-D view of a cell and trajectories in the browser"),
