@@ -169,7 +169,7 @@ def test_the_profile_splits_a_call_into_ompl_kernels_and_python(fast):
 
 
 def test_plan_script_verifies_with_pybullet_on_request(tmp_path, capsys):
-    from planners.cli import plan_main
+    from cellplan.commands.plan import main as plan_main
     from planners.io import read_path_csv
 
     (tmp_path / "start").write_text(" ".join(repr(float(v)) for v in START))
