@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -397,7 +398,7 @@ def test_a_zip_that_is_no_model_says_why_it_failed_to_load(robot, tmp_path):
     assert message == f"{fake}: not a stable-baselines3 model (no 'data' entry)"
     with zipfile.ZipFile(fake, "w") as zf:  # SB3's entries, but weights of no PPO or SAC policy
         zf.writestr("data", json.dumps({"policy_kwargs": {"net_arch": [8]}}))
-        buffer = __import__("io").BytesIO()
+        buffer = io.BytesIO()
         torch.save({"layer.weight": torch.zeros(2, 2)}, buffer)
         zf.writestr("policy.pth", buffer.getvalue())
     with pytest.raises(PolicyFileError) as info:

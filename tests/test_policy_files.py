@@ -5,6 +5,7 @@ config.json and normalisation file ``learning.training`` writes."""
 from __future__ import annotations
 
 import base64
+import io
 import json
 import os
 import pickle
@@ -118,7 +119,7 @@ def test_pickled_policy_settings_or_weights_are_refused_with_one_sentence(folder
     kwargs = _copy(folder, tmp_path / "kwargs", data={**data, "policy_kwargs": {":type:": "dict", ":serialized:": shell}})
     with pytest.raises(ValueError, match=r"kwargs/best_model.zip: its policy_kwargs are pickled"):
         load_model(kwargs)
-    buffer = __import__("io").BytesIO()
+    buffer = io.BytesIO()
     torch.save({"weight": _Shell(f"touch {marker}")}, buffer)
     weights = _copy(folder, tmp_path / "weights", policy=buffer.getvalue())
     with pytest.raises(PolicyFileError, match=r"weights/best_model.zip: policy.pth is not a plain state dict") as info:
