@@ -1,3 +1,3 @@
 """`python scripts/bench_env.py ...` = `cellplan bench-env ...` (cellplan.commands.bench_env)."""
 from cellplan.cli import run
-raise SystemExit(run("bench-env", program="bench_env.py"))
+raise SystemExit(run("bench_env", program="bench_env.py"))

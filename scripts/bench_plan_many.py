@@ -1,3 +1,3 @@
 """`python scripts/bench_plan_many.py ...` = `cellplan bench-plan-many ...` (cellplan.commands.bench_plan_many)."""
 from cellplan.cli import run
-raise SystemExit(run("bench-plan-many", program="bench_plan_many.py"))
+raise SystemExit(run("bench_plan_many", program="bench_plan_many.py"))

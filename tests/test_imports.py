@@ -27,7 +27,9 @@ def _loaded_after(statement: str) -> dict:
 
 @pytest.mark.parametrize("package", ["scenes", "trajopt", "cellio"])
 def test_bottom_packages_load_no_simulator_env_or_learning_library(package):
-    assert _loaded_after(f"import {package}")["heavy"] == []
+    # trajopt's path spline is compiled (trajopt.spline), so it loads numba, and nothing else heavy
+    allowed = {"numba"} if package == "trajopt" else set()
+    assert set(_loaded_after(f"import {package}")["heavy"]) <= allowed
 
 
 def test_import_envs_registers_the_ids_and_loads_no_pybullet():

@@ -11,7 +11,7 @@ et al. (2009) with Clarabel (:mod:`trajopt.socp`), with a jerk limit by a sequen
 (:mod:`trajopt.jerk`); ``traj.sample(dt)`` gives t, q, qd, qdd, tau (and the jerk)
 arrays; ``check_trajectory`` re-checks the spline with a validity callable; ``trajopt.plots`` draws
 the thesis' figures. SI units throughout (rad, s, N m). No simulator or planner imports; numba is
-loaded on the first fast solve.
+loaded with the package (the path spline is compiled, ``trajopt.spline``).
 """
 
 from .check import check_trajectory, fit_checked_path
