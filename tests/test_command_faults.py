@@ -372,3 +372,17 @@ def test_a_bad_argument_is_one_sentence_before_anything_is_written(args, words, 
     (tmp_path / "adir").mkdir()
     one_sentence(cellplan(*args, cwd=tmp_path, timeout=120), words)
     assert sorted(os.listdir(tmp_path)) == ["adir", "afile"] and os.listdir(tmp_path / "adir") == []
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_train_policy_before_its_first_evaluation_saves_the_model_and_exits_130(tmp_path):
+    proc = start(["train-policy", "--algo", "ppo", "--steps", "100000", "--eval-every", "50000", "--no-progress",
+                  "--out", tmp_path / "tp"], cwd=tmp_path)
+    progress = tmp_path / "tp" / "progress.csv"  # SB3 adds a row after each rollout: training is under way
+    while proc.poll() is None and not (progress.is_file() and len(progress.read_text().splitlines()) >= 2):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = (x.decode() for x in proc.communicate(timeout=300))
+    assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
+    assert last_lines(out)[-1].startswith("interrupted: trained PPO") and "not evaluated yet" in out
+    assert (tmp_path / "tp" / "model.zip").is_file() and not (tmp_path / "tp" / "learning_curve.png").exists()

@@ -153,11 +153,17 @@ def main(argv=None) -> int:
     except TrainingError as exc:
         fail(str(exc))
     result = config["result"]
-    final = result["final_evaluation"] or {}
-    print(f"trained {config['algo']}{' + HER' if config['her'] else ''} on {config['env_id']} for {result['steps']} "
-          f"steps in {result['seconds']:.1f} s ({result['steps_per_s']:.0f} steps/s); evaluated success "
-          f"{final.get('success', float('nan')):.2f} (best {result['best_success']:.2f}) over "
-          f"{final.get('episodes', 0)} episodes; wrote {out / 'model.zip'}, {out / 'learning_curve.png'}")
+    final = result["final_evaluation"]
+    if final:
+        best = "" if result["best_success"] is None else f" (best {result['best_success']:.2f})"
+        evaluated = f"evaluated success {final['success']:.2f}{best} over {final.get('episodes', 0)} episodes"
+    else:  # interrupted before the first evaluation
+        evaluated = "not evaluated yet"
+    written = [p for p in (out / "model.zip", out / "learning_curve.png") if p.is_file()]
+    print(f"{'interrupted: ' if result['interrupted'] else ''}trained {config['algo']}"
+          f"{' + HER' if config['her'] else ''} on {config['env_id']} for {result['steps']} steps in "
+          f"{result['seconds']:.1f} s ({result['steps_per_s']:.0f} steps/s); {evaluated}; wrote "
+          + ", ".join(map(str, written)))
     return 130 if result["interrupted"] else 0
 
 
