@@ -2,6 +2,13 @@
 collision shapes), with forward kinematics in numpy. The file is read by ``envs.robot.robot_file``, the URDF
 for PyBullet written by ``envs.robot.urdf``, the analytic IK is ``envs.robot.kinematics``.
 
+A robot read from a URDF (``envs.robot.urdf_reader``) has no DH table (``d``, ``a``, ``alpha``,
+``offset`` are NaN) but a per-joint transform chain (``tree``, a ``parts.UrdfTree``): body ``i + 1``
+(link ``i + 1`` of ``links``: the group joint's child link and every link rigidly fixed to it) sits at
+body ``i`` times the joint's fixed origin times its motion (a turn about, or a slide along, its axis).
+Its collision shapes and inertials are in its body frames; ``fk`` is the pose of the group's tip link.
+The DH robots' arithmetic is untouched by this (their FK stays bit for bit what it was).
+
 Frames (all metres, 4x4 homogeneous transforms):
 
 * DH frame ``i`` (i = 0..n) follows the standard convention
@@ -23,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from envs.robot.parts import SHAPE_TYPES, CollisionShape, Link  # noqa: F401 (re-exported)
+from envs.robot.parts import MESH, SHAPE_TYPES, CollisionShape, Link, UrdfTree  # noqa: F401 (re-exported)
 from envs.robot.transforms import dh, rotz
 
 #: Named frames beyond the links, as functions of the number of joints n giving the index in the
@@ -59,28 +66,44 @@ class Robot:
     links: tuple[Link, ...]
     allowed_collisions: tuple[tuple[str, str], ...]
     payload: float = 0.0
+    tree: UrdfTree | None = None
     _urdf_cache: dict = field(default_factory=dict, repr=False, compare=False)
     _dynamics_cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     # ------------------------------------------------------------------ loading
     @classmethod
-    def load(cls, name_or_path: str | os.PathLike = "irb140") -> "Robot":
+    def load(cls, name_or_path: str | os.PathLike = "irb140", srdf: str | os.PathLike | None = None, group=None,
+             hold: dict | None = None, max_acceleration=None) -> "Robot":
         """Load a robot by name (a file shipped in ``envs/robot/data/``, e.g. ``"irb140"``,
-        ``"irb140-thesis"``) or from a path to a TOML file.
+        ``"irb140-thesis"``, ``"panda"``), from a path to a TOML file, or from a URDF (``.urdf``) with
+        an optional SRDF: ``group`` an SRDF group name or a list of joint names, ``hold`` values for
+        the movable joints outside the group, ``max_acceleration`` one per group joint (see
+        ``envs.robot.urdf_reader``; for a shipped URDF robot they override its ``robot.toml``).
 
         Raises ``RobotFileError`` (a ``ValueError``) naming the file and key for a malformed file, and
         ``FileNotFoundError`` listing the shipped names for an unknown one.
         """
         from envs.robot.robot_file import read_robot_file
+        from envs.robot.urdf_reader import is_urdf_source, read_shipped, read_urdf_robot, shipped_folder
 
+        extra = dict(srdf=srdf, group=group, hold=hold, max_acceleration=max_acceleration)
+        if is_urdf_source(name_or_path):
+            text = os.fspath(name_or_path)
+            if shipped_folder(text) is not None and not text.lower().endswith(".urdf"):
+                return cls(**read_shipped(text, **extra))
+            return cls(**read_urdf_robot(name_or_path, **extra))
+        given = [k for k, v in extra.items() if v is not None]
+        if given:
+            raise ValueError(f"{', '.join(given)} apply to URDF robots only; {os.fspath(name_or_path)!r} is a TOML robot")
         return cls(**read_robot_file(name_or_path))
 
     @staticmethod
     def names() -> list[str]:
-        """Names of the robot files shipped with cellplan."""
+        """Names of the robots shipped with cellplan (TOML files and URDF folders)."""
         from envs.robot.robot_file import shipped_names
+        from envs.robot.urdf_reader import shipped_urdf_names
 
-        return shipped_names()
+        return sorted(shipped_names() + shipped_urdf_names())
 
     # ------------------------------------------------------------------ kinematics
     @property
@@ -90,14 +113,20 @@ class Robot:
 
     @property
     def home(self) -> np.ndarray:
-        """The home configuration q = 0 (rad), shape (n,)."""
+        """The home configuration, shape (n,): q = 0 (rad) for a DH robot; for a URDF robot the SRDF
+        group's first group state, else each joint's 0 moved into its limits."""
+        if self.tree is not None:
+            return self.tree.home.copy()
         return np.zeros(self.dof)
 
     def dh_frames(self, q: np.ndarray) -> np.ndarray:
         """DH frames 0..n in the base frame for configuration(s) ``q`` of shape (..., n).
 
-        Returns (..., n + 1, 4, 4); element 0 is the identity (base), element n the flange.
+        Returns (..., n + 1, 4, 4); element 0 is the identity (base), element n the flange. A URDF
+        robot has no DH frames (ValueError): use ``link_frames`` or ``frames``.
         """
+        if self.tree is not None:
+            raise ValueError(f"robot {self.name!r} comes from a URDF and has no DH frames; use link_frames or frames")
         q = self._check_q(q)
         batch = q.shape[:-1]
         frames = np.empty(batch + (self.dof + 1, 4, 4))
@@ -109,15 +138,40 @@ class Robot:
         return frames
 
     def fk(self, q: np.ndarray) -> np.ndarray:
-        """Flange pose(s) in the base frame: (..., n) -> (..., 4, 4), metres."""
+        """Flange pose(s) in the base frame: (..., n) -> (..., 4, 4), metres (a URDF robot: the
+        group's tip link)."""
+        if self.tree is not None:
+            return self.frames(q, ("tool0",))[..., 0, :, :]
         return self.dh_frames(q)[..., -1, :, :]
+
+    def _chain_frames(self, q: np.ndarray) -> np.ndarray:
+        """Body frames 0..n of a URDF robot: (..., n) -> (..., n + 1, 4, 4)."""
+        q = self._check_q(q)
+        batch = q.shape[:-1]
+        out = np.empty(batch + (self.dof + 1, 4, 4))
+        out[..., 0, :, :] = np.eye(4)
+        for i, joint in enumerate(self.tree.joints):
+            motion = np.broadcast_to(np.eye(4), batch + (4, 4)).copy()
+            value = q[..., i]
+            if joint.kind == "prismatic":
+                motion[..., :3, 3] = value[..., None] * joint.axis
+            else:
+                x, y, z = joint.axis
+                K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+                c, s = np.cos(value)[..., None, None], np.sin(value)[..., None, None]
+                motion[..., :3, :3] = np.eye(3) + s * K + (1.0 - c) * (K @ K)
+            out[..., i + 1, :, :] = out[..., i, :, :] @ joint.origin @ motion
+        return out
 
     def link_frames(self, q: np.ndarray) -> np.ndarray:
         """URDF link frames of links 0..n (0 = base) in the base frame: (..., n) -> (..., n + 1, 4, 4).
 
         Link i's frame is DH frame i-1 turned by q_i + offset_i about its z axis; collision shapes
-        and inertials are expressed in these frames.
+        and inertials are expressed in these frames. For a URDF robot: its body frames (see the module
+        docstring).
         """
+        if self.tree is not None:
+            return self._chain_frames(q)
         q = self._check_q(q)
         dh = self.dh_frames(q)
         out = np.empty_like(dh)
@@ -132,8 +186,25 @@ class Robot:
         """Names ``frames`` knows: every link name (its URDF link frame), ``"tool0"`` (alias
         ``"flange"``, DH frame n), ``"wrist"`` (DH frame n - 2: for a spherical wrist its origin is the
         wrist centre, where the last three joint axes meet) and ``"shoulder"`` (link 2's frame: its origin
-        lies on joint 2's axis, the centre of an industrial arm's reach)."""
+        lies on joint 2's axis, the centre of an industrial arm's reach). A URDF robot: every URDF link
+        name, ``"tool0"``/``"flange"`` (the group's tip link), ``"wrist"`` (body n - 2's frame) and
+        ``"shoulder"`` (body 2's)."""
+        if self.tree is not None:
+            return tuple(self.tree.bodies) + tuple(_NAMED_FRAMES)
         return tuple(link.name for link in self.links) + tuple(_NAMED_FRAMES)
+
+    def _tree_frame(self, name: str) -> tuple[int, np.ndarray]:
+        """(body index, 4x4 pose in that body's frame) of a named frame of a URDF robot."""
+        tree = self.tree
+        if name in ("tool0", "flange"):
+            return tree.bodies[tree.tip]
+        if name == "wrist":
+            return max(self.dof - 2, 0), np.eye(4)
+        if name == "shoulder":
+            return min(2, self.dof), np.eye(4)
+        if name in tree.bodies:
+            return tree.bodies[name]
+        raise ValueError(f"robot {self.name!r} has no frame {name!r}; frames: {', '.join(self.frame_names)}")
 
     def frame_index(self, name: str) -> int:
         """Index of the named frame in the stack ``link_frames`` returns with the flange and wrist
@@ -149,6 +220,10 @@ class Robot:
     def frames(self, q: np.ndarray, names) -> np.ndarray:
         """The named frames (see ``frame_names``) in the base frame for configuration(s) ``q`` of shape
         (..., n): (..., k, 4, 4) for k names, metres."""
+        if self.tree is not None:
+            where = [self._tree_frame(name) for name in names]
+            bodies = self._chain_frames(q)
+            return np.stack([bodies[..., b, :, :] @ T for b, T in where], axis=-3)
         index = [self.frame_index(name) for name in names]
         q = self._check_q(q)
         dh_frames = self.dh_frames(q)
@@ -172,12 +247,29 @@ class Robot:
         q = self._check_q(q)
         if q.ndim != 1:
             raise ValueError(f"jacobian takes one configuration of {self.dof} values, got shape {q.shape}")
+        if self.tree is not None:
+            return self._chain_jacobian(q)
         frames = self.dh_frames(q)
         axes = frames[:-1, :3, 2]  # joint i turns about the z axis of DH frame i - 1
         origins = frames[:-1, :3, 3]
         out = np.empty((6, self.dof))
         out[:3] = np.cross(axes, frames[-1, :3, 3] - origins).T
         out[3:] = axes.T
+        return out
+
+    def _chain_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """``jacobian`` of a URDF robot: joint i's axis through its joint frame (body i times its origin)."""
+        bodies = self._chain_frames(q)
+        tip = self.fk(q)[:3, 3]
+        out = np.zeros((6, self.dof))
+        for i, joint in enumerate(self.tree.joints):
+            frame = bodies[i] @ joint.origin
+            axis = frame[:3, :3] @ joint.axis
+            if joint.kind == "prismatic":
+                out[:3, i] = axis
+            else:
+                out[:3, i] = np.cross(axis, tip - frame[:3, 3])
+                out[3:, i] = axis
         return out
 
     def keep_out_boxes(self, margin: float = 0.05) -> tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...]:
@@ -223,6 +315,8 @@ class Robot:
             raise ValueError(f"payload mass must be a non-negative number of kg, got {mass!r}")
         if mass == 0:
             return self
+        if self.tree is not None:
+            raise ValueError(f"robot {self.name!r} comes from a URDF: add a payload to its URDF instead")
         last = self.dof - 1
         flange_in_link = dh(0.0, self.d[last], self.a[last], self.alpha[last])
         point = (flange_in_link @ np.array([*offset, 1.0]))[:3]
@@ -248,6 +342,10 @@ class Robot:
         """Joint torques (N m) for (N, n) or (n,) positions (rad), velocities (rad/s), accelerations
         (rad/s^2), gravity 9.81 m/s^2 along -z: compiled recursive Newton-Euler on this file's DH table
         and inertials, payload included (see ``envs/robot/dynamics.py``); no PyBullet."""
+        if self.tree is not None:
+            from envs.robot.urdf_dynamics import inverse_dynamics as urdf_inverse_dynamics
+
+            return urdf_inverse_dynamics(self, q, qd, qdd)
         from envs.robot import dynamics
 
         params = self._dynamics_cache.get("params") or self._dynamics_cache.setdefault("params", dynamics.parameters(self))
@@ -256,7 +354,10 @@ class Robot:
     # ------------------------------------------------------------------ URDF
     def urdf(self) -> str:
         """A URDF of this robot (links with inertials and collision/visual primitives, revolute joints
-        with the file's limits, a fixed ``tool0`` flange link)."""
+        with the file's limits, a fixed ``tool0`` flange link). A URDF robot: its own URDF with every
+        mesh path made absolute."""
+        if self.tree is not None:
+            return self.tree.text
         from envs.robot.urdf import urdf_text
 
         return urdf_text(self)
@@ -281,6 +382,10 @@ def _shape_half_extents(pose: np.ndarray, shape: CollisionShape) -> tuple[np.nda
         return centre, np.abs(rot) @ (np.asarray(shape.dims, dtype=float) / 2.0)
     if shape.kind == "sphere":
         return centre, np.full(3, float(shape.dims[0]))
+    if shape.kind == MESH:
+        points = shape.vertices @ rot.T + centre
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        return (lo + hi) / 2.0, (hi - lo) / 2.0
     radius, length = float(shape.dims[0]), float(shape.dims[1])
     axis = rot[:, 2]
     if shape.kind == "capsule":

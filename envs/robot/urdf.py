@@ -21,7 +21,7 @@ def urdf_file(robot: "Robot") -> str:
     """Write ``urdf_text(robot)`` to a file in the process's temporary folder; returns its path."""
     path = os.path.join(temp_folder(), f"{robot.name}-{id(robot):x}.urdf")
     with open(path, "w") as fh:
-        fh.write(urdf_text(robot))
+        fh.write(robot.urdf())
     return path
 
 

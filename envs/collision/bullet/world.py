@@ -149,14 +149,35 @@ class World:
         # setCollisionFilterPair does not act on self-collision pairs: filter them when reading contacts.
         self._allowed_pairs = {(index[a], index[b]) for a, b in self.robot.allowed_collisions}
         self._allowed_pairs |= {(j, i) for i, j in self._allowed_pairs}
-        # The link pairs PyBullet checks for self-collision (not parent and child), less the allowed ones.
-        links = range(-1, self._n)
-        self._self_pairs = [(a, b) for a in links for b in links if b >= a + 2 and (a, b) not in self._allowed_pairs]
+        if self.robot.tree is not None:
+            self._load_urdf_robot(index)
+        else:
+            # The link pairs PyBullet checks for self-collision (not parent and child), less the allowed ones.
+            links = range(-1, self._n)
+            self._self_pairs = [(a, b) for a in links for b in links if b >= a + 2 and (a, b) not in self._allowed_pairs]
         self._motors_off()
         self._body_names = {}
         self._body_keys = {}
         self._shapes_since_rebuild = 0
         self._rebuilds += 1
+
+    def _load_urdf_robot(self, index: dict[str, int]) -> None:
+        """For a robot read from a URDF: the group's joints by name (PyBullet numbers every URDF joint,
+        fixed ones too), the joints outside the group set to their held values, the movable joints in
+        PyBullet's order (for inverse dynamics) and the checked link pairs (not parent and child)."""
+        cid, rid = self._cid, self._robot_id
+        info = [p.getJointInfo(rid, j, physicsClientId=cid) for j in range(p.getNumJoints(rid, physicsClientId=cid))]
+        by_name = {row[1].decode(): row[0] for row in info}
+        self._joints = [by_name[name] for name in self.robot.joint_names]
+        for name, value in self.robot.tree.held.items():
+            p.resetJointState(rid, by_name[name], value, physicsClientId=cid)
+        self._dofs = [row[0] for row in info if row[2] != p.JOINT_FIXED]
+        self._dof_values = np.array([self.robot.tree.held.get(row[1].decode(), 0.0) for row in info if row[2] != p.JOINT_FIXED])
+        self._group_dofs = [self._dofs.index(j) for j in self._joints]
+        parent = {row[0]: row[16] for row in info}
+        links = [-1] + [row[0] for row in info]
+        self._self_pairs = [(a, b) for a in links for b in links
+                            if b > a and parent.get(b) != a and parent.get(a) != b and (a, b) not in self._allowed_pairs]
 
     def _set_parameters(self) -> None:
         """Gravity, and the distance up to which contacts are generated: the margin, plus 1 mm, so
@@ -312,6 +333,15 @@ class World:
         rows = q.reshape(-1, self._n), qd.reshape(-1, self._n), qdd.reshape(-1, self._n)
         out = np.empty((rows[0].shape[0], self._n))
         rid, cid = self._robot_id, self._cid
+        if self.robot.tree is not None:  # every movable joint, the held ones at rest at their values
+            group = self._group_dofs
+            full = [self._dof_values.copy(), np.zeros(len(self._dofs)), np.zeros(len(self._dofs))]
+            for k in range(out.shape[0]):
+                for f, r in zip(full, rows):
+                    f[group] = r[k]
+                out[k] = np.asarray(p.calculateInverseDynamics(
+                    rid, full[0].tolist(), full[1].tolist(), full[2].tolist(), physicsClientId=cid))[group]
+            return out.reshape(q.shape)
         for k in range(out.shape[0]):
             out[k] = p.calculateInverseDynamics(
                 rid, rows[0][k].tolist(), rows[1][k].tolist(), rows[2][k].tolist(), physicsClientId=cid
@@ -350,10 +380,10 @@ class World:
 
     def _motor_targets(self, target: np.ndarray) -> None:
         robot = self.robot
-        for j in self._joints:
+        for k, j in enumerate(self._joints):
             p.setJointMotorControl2(
-                self._robot_id, j, p.POSITION_CONTROL, targetPosition=float(target[j]), targetVelocity=0.0,
-                force=float(robot.max_torque[j]), maxVelocity=float(robot.max_velocity[j]),
+                self._robot_id, j, p.POSITION_CONTROL, targetPosition=float(target[k]), targetVelocity=0.0,
+                force=float(robot.max_torque[k]), maxVelocity=float(robot.max_velocity[k]),
                 physicsClientId=self._cid,
             )
 

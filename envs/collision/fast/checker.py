@@ -28,7 +28,8 @@ from envs.collision.protocol import DEFAULT_RESOLUTION
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
 from envs.collision.fast import kernels
 from envs.collision.fast.gjk import HULL, collides, gjk
-from envs.collision.fast.geometry import RobotGeometry, SceneGeometry, penetration_estimate, robot_geometry, scene_geometry
+from envs.collision.fast.geometry import (KIND_MESH, RobotGeometry, SceneGeometry, penetration_estimate, robot_geometry,
+                                          scene_geometry)
 from envs.robot import Robot
 from scenes import Scene, load as load_scene
 
@@ -83,14 +84,20 @@ class FastChecker:
         intersects the robot's base."""
         scene = load_scene(scene) if isinstance(scene, str) else scene
         sg = scene_geometry(scene)
-        self._check_base_clear(scene, sg)
+        offset = len(self._rg.verts)
+        self._check_base_clear(scene, sg, np.concatenate([self._rg.verts, sg.verts]), offset)
         self._sg: SceneGeometry = sg
-        self._scene_args = (sg.kind, sg.radius, sg.rot, sg.center, sg.dims, sg.vstart, sg.vcount, sg.verts, sg.lo, sg.hi)
+        # One vertex array for the kernels: the robot's mesh hulls (URDF robots) first, then the scene's.
+        offset = len(self._rg.verts)
+        self._verts = np.ascontiguousarray(np.concatenate([self._rg.verts, sg.verts])) if offset else sg.verts
+        self._scene_args = (sg.kind, sg.radius, sg.rot, sg.center, sg.dims, sg.vstart + offset, sg.vcount,
+                            self._verts, sg.lo, sg.hi)
         self._args = self._robot_args + self._scene_args + (self.margin,)
         self.scene = scene
 
-    def _check_base_clear(self, scene: Scene, sg: SceneGeometry) -> None:
-        """World's refusal: an object other than the floor closer than ``margin`` to the base."""
+    def _check_base_clear(self, scene: Scene, sg: SceneGeometry, verts: np.ndarray, offset: int) -> None:
+        """World's refusal: an object other than the floor closer than ``margin`` to the base (``verts``:
+        the robot's hull vertices, then the scene's from row ``offset``)."""
         rg = self._rg
         W, keep = np.empty((8, 3)), np.empty(6, dtype=np.int64)
         frames = self.robot.link_frames(self.robot.home)
@@ -102,16 +109,25 @@ class FastChecker:
                     continue
                 r = rg.radius[s] + sg.radius[o]  # the solids' sweep radii
                 lo, up = gjk(rg.kind[s], C, R, rg.dims, s, sg.kind[o], sg.center, sg.rot, sg.dims, o,
-                             sg.verts, sg.vstart[o], sg.vcount[o], r + self.margin, False, W, keep)
+                             verts, sg.vstart[o] + offset, sg.vcount[o], r + self.margin, False, W, keep)
                 if not collides(lo, up, r + self.margin):
                     continue
-                distance = lo - r if up > 0 else -penetration_estimate(
-                    (rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s], None), self._part(sg, o))
+                distance = lo - r if up > 0 else -penetration_estimate(self._robot_shape(s, C, R), self._part(sg, o))
                 if distance < self.margin - BASE_TOUCH_TOL:  # touching is allowed, as in World
                     raise ValueError(
                         f"scene {scene.name!r}: object {sg.names[o]!r} intersects the robot's base "
                         f"(distance {distance:.3f} m); move it away from the base"
                     )
+
+    def _robot_shape(self, s: int, C: np.ndarray, R: np.ndarray) -> tuple:
+        """Robot shape ``s`` posed at centres ``C`` and rotations ``R`` as ``penetration_estimate`` takes
+        it (a mesh hull as a hull of its posed vertices)."""
+        rg = self._rg
+        if rg.kind[s] != KIND_MESH:
+            return rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s], None
+        start, count = int(rg.dims[s, 0]), int(rg.dims[s, 1])
+        hull = rg.verts[start:start + count] @ R[s].T + C[s]
+        return HULL, rg.radius[s], np.c_[np.eye(3), C[s]], np.zeros(3), hull
 
     @staticmethod
     def _part(sg: SceneGeometry, o: int) -> tuple:
@@ -209,7 +225,7 @@ class FastChecker:
         kernels.pose_shapes(frames[:, :3, :], rg.link, rg.local, C, R, rg.kind)
 
         def shape(s: int) -> tuple:
-            return rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s], None
+            return self._robot_shape(s, C, R)
 
         found = []
         for row in np.flatnonzero((out[:, 0] < out[:, 2]) | (out[:, 1] <= 0)):

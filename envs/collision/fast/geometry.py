@@ -23,7 +23,7 @@ intersects it), and self-collision skips parent-child links and the robot file's
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,6 +32,17 @@ from envs.robot import Robot
 from scenes import Scene, quaternion_matrix
 
 KIND_POINT, KIND_SEGMENT, KIND_BOX, KIND_CYLINDER, KIND_HULL = 0, 1, 2, 3, 4
+
+#: A robot link's mesh as its convex hull (URDF robots): its vertices are rows ``dims[0]`` to
+#: ``dims[0] + dims[1] - 1`` of the robot's vertex array (``RobotGeometry.verts``, in the shape's frame,
+#: posed by the shape's rotation and centre), swept by Bullet's 1 mm margin, which PyBullet puts
+#: outside a convex hull.
+KIND_MESH = 5
+
+#: ``RobotGeometry.dh`` of a URDF robot: per joint its origin (3 x 4, row-major: rotation | position),
+#: axis (3,) and kind (``CHAIN_REVOLUTE`` or ``CHAIN_PRISMATIC``); a DH robot's has 5 columns.
+CHAIN_COLUMNS = 16
+CHAIN_REVOLUTE, CHAIN_PRISMATIC = 0.0, 1.0
 
 #: Bullet's collision margin (m) for the shapes PyBullet builds from URDF files and createCollisionShape.
 BULLET_MARGIN = 0.001
@@ -45,7 +56,9 @@ class RobotGeometry:
     the limits as every backend compares them (``envs.collision.protocol.limit_bounds``: widened by a float32 spacing); ``link`` (S,)
     link index (0 = base); ``kind`` (S,); ``radius`` (S,) m; ``local`` (S, 3, 4) pose in the link frame;
     ``dims`` (S, 3) m; ``bound`` (S,) radius (m) of a sphere about the pose centre enclosing the shape;
-    ``self_pairs`` (P, 2) shape indices checked against each other; ``names``: link name per shape."""
+    ``self_pairs`` (P, 2) shape indices checked against each other; ``names``: link name per shape;
+    ``verts`` (V, 3) the vertices of the robot's mesh hulls (``KIND_MESH``), each in its shape's frame.
+    A URDF robot's ``dh`` is its joint chain instead (n, ``CHAIN_COLUMNS``)."""
 
     dh: np.ndarray
     lower: np.ndarray
@@ -58,6 +71,7 @@ class RobotGeometry:
     bound: np.ndarray
     self_pairs: np.ndarray
     names: tuple[str, ...]
+    verts: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,6 +104,8 @@ class SceneGeometry:
 
 def robot_geometry(robot: Robot) -> RobotGeometry:
     """The arrays of ``robot``'s kinematics and collision shapes (see ``RobotGeometry``)."""
+    if robot.tree is not None:
+        return urdf_robot_geometry(robot)
     link, kind, radius, local, dims, bound, names = [], [], [], [], [], [], []
     for i, lk in enumerate(robot.links):
         for shape in lk.shapes:
@@ -128,6 +144,70 @@ def robot_geometry(robot: Robot) -> RobotGeometry:
         link=np.array(link, dtype=np.int64), kind=np.array(kind, dtype=np.int64), radius=np.array(radius),
         local=np.ascontiguousarray(np.array(local)), dims=np.array(dims), bound=np.array(bound),
         self_pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), names=tuple(names),
+    )
+
+
+def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
+    """``robot_geometry`` of a robot read from a URDF: its joint chain as ``dh`` (see ``CHAIN_COLUMNS``),
+    its primitives as for a TOML robot, its meshes as ``KIND_MESH`` hulls, and the self pairs PyBullet
+    checks: shapes of two different URDF links that are not parent and child in the URDF's tree and
+    not a ``disable_collisions`` pair of the SRDF (links merged into one moving body included)."""
+    tree = robot.tree
+    link, kind, radius, local, dims, bound, owner, verts = [], [], [], [], [], [], [], []
+    total = 0
+    for i, lk in enumerate(robot.links):
+        for shape in lk.shapes:
+            pose = np.asarray(shape.pose, dtype=float)
+            if i == 0 and shape.link != lk.name:
+                raise ValueError(
+                    f"robot {robot.name!r}: link {shape.link!r} with collision shapes is fixed to the root link "
+                    f"{lk.name!r}; PyBullet checks it against the scene but the fast backend never checks the root "
+                    "body's shapes against it: merge it into the root link in the URDF"
+                )
+            if shape.kind == "mesh":
+                hull = np.asarray(shape.vertices, dtype=float)
+                k, r, dm = KIND_MESH, BULLET_MARGIN, np.array([total, len(hull), 0.0])
+                b = float(np.max(np.linalg.norm(hull, axis=1))) + r
+                verts.append(hull)
+                total += len(hull)
+            elif shape.kind == "box":
+                k, r, dm = KIND_BOX, BULLET_MARGIN, _shrunk(np.asarray(shape.dims, dtype=float) / 2.0)
+                b = float(np.linalg.norm(dm)) + r
+            elif shape.kind == "sphere":
+                k, r, dm, b = KIND_POINT, float(shape.dims[0]), np.zeros(3), float(shape.dims[0])
+            elif shape.kind == "capsule":
+                k, r, dm = KIND_SEGMENT, float(shape.dims[0]), np.array([shape.dims[1] / 2.0, 0.0, 0.0])
+                b = r + dm[0]
+            else:  # cylinder, implicit in World: margin inside
+                k, r = KIND_CYLINDER, BULLET_MARGIN
+                dm = _shrunk(np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0]))
+                b = float(np.hypot(dm[0], dm[1])) + r
+            link.append(i)
+            kind.append(k)
+            radius.append(r)
+            local.append(pose[:3, :4])
+            dims.append(dm)
+            bound.append(b)
+            owner.append(shape.link or lk.name)
+    disabled = {frozenset(pair) for pair in robot.allowed_collisions}
+    pairs = [
+        (s, t)
+        for s in range(len(link)) for t in range(s + 1, len(link))
+        if owner[s] != owner[t] and tree.parents.get(owner[s]) != owner[t] and tree.parents.get(owner[t]) != owner[s]
+        and frozenset((owner[s], owner[t])) not in disabled
+    ]
+    chain = np.zeros((robot.dof, CHAIN_COLUMNS))
+    for j, joint in enumerate(tree.joints):
+        chain[j, :12] = np.asarray(joint.origin, dtype=float)[:3, :4].reshape(12)
+        chain[j, 12:15] = joint.axis
+        chain[j, 15] = CHAIN_PRISMATIC if joint.kind == "prismatic" else CHAIN_REVOLUTE
+    lower, upper = limit_bounds(robot.lower, robot.upper)
+    return RobotGeometry(
+        dh=np.ascontiguousarray(chain), lower=np.ascontiguousarray(lower), upper=np.ascontiguousarray(upper),
+        link=np.array(link, dtype=np.int64), kind=np.array(kind, dtype=np.int64), radius=np.array(radius),
+        local=np.ascontiguousarray(np.array(local).reshape(-1, 3, 4)), dims=np.array(dims).reshape(-1, 3),
+        bound=np.array(bound), self_pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), names=tuple(owner),
+        verts=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 3))),
     )
 
 

@@ -17,6 +17,7 @@ from numba import njit
 from envs.collision.fast.geometry import KIND_BOX as BOX
 from envs.collision.fast.geometry import KIND_CYLINDER as CYLINDER
 from envs.collision.fast.geometry import KIND_HULL as HULL
+from envs.collision.fast.geometry import KIND_MESH as MESH
 from envs.collision.fast.geometry import KIND_SEGMENT as SEGMENT
 
 #: GJK stops when its upper and lower distance bounds are this close (m); an undecided pair counts as
@@ -58,7 +59,28 @@ def support(kind, C, R, D, i, verts, v0, vn, dx, dy, dz):
                 best = value
                 px, py, pz = verts[v, 0], verts[v, 1], verts[v, 2]
         return px, py, pz
+    if kind == MESH:
+        return _mesh_support(C, R, D, i, verts, dx, dy, dz)
     return px, py, pz  # POINT
+
+
+@njit(cache=True)
+def _mesh_support(C, R, D, i, verts, dx, dy, dz):
+    """Support point of a robot mesh hull (``KIND_MESH``): vertices rows D[i, 0] .. D[i, 0] + D[i, 1] - 1
+    of ``verts`` in the shape's frame, posed by R[i] and C[i]."""
+    lx = dx * R[i, 0, 0] + dy * R[i, 1, 0] + dz * R[i, 2, 0]
+    ly = dx * R[i, 0, 1] + dy * R[i, 1, 1] + dz * R[i, 2, 1]
+    lz = dx * R[i, 0, 2] + dy * R[i, 1, 2] + dz * R[i, 2, 2]
+    start = int(D[i, 0])
+    best, arg = -np.inf, start
+    for v in range(start, start + int(D[i, 1])):
+        value = lx * verts[v, 0] + ly * verts[v, 1] + lz * verts[v, 2]
+        if value > best:
+            best, arg = value, v
+    x, y, z = verts[arg, 0], verts[arg, 1], verts[arg, 2]
+    return (C[i, 0] + R[i, 0, 0] * x + R[i, 0, 1] * y + R[i, 0, 2] * z,
+            C[i, 1] + R[i, 1, 0] * x + R[i, 1, 1] * y + R[i, 1, 2] * z,
+            C[i, 2] + R[i, 2, 0] * x + R[i, 2, 1] * y + R[i, 2, 2] * z)
 
 
 @njit(cache=True, inline="always")

@@ -20,6 +20,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from envs.collision.fast.chain import chain_frames
 from envs.collision.fast.geometry import KIND_POINT as POINT
 from envs.collision.fast.gjk import BOX, HULL, SEGMENT, collides, gjk
 
@@ -29,7 +30,11 @@ VALID, LIMITS, SCENE, SELF = 0, 1, 2, 3
 # ---------------------------------------------------------------------- kinematics
 @njit(cache=True)
 def link_frames(q, dh, L):
-    """URDF link frames 0..n of configuration ``q`` into ``L`` ((n+1, 3, 4): rotation | origin)."""
+    """URDF link frames 0..n of configuration ``q`` into ``L`` ((n+1, 3, 4): rotation | origin); a URDF
+    robot's ``dh`` is its joint chain (``envs.collision.fast.chain``)."""
+    if dh.shape[1] != 5:
+        chain_frames(q, dh, L)
+        return
     for r in range(3):
         for c in range(4):
             L[0, r, c] = 1.0 if r == c else 0.0
