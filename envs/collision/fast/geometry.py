@@ -165,7 +165,12 @@ def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
                     "body's shapes against it: merge it into the root link in the URDF"
                 )
             if shape.kind == "mesh":
+                # Centred on its bounding box, so that the bounding sphere is tight and GJK starts well.
                 hull = np.asarray(shape.vertices, dtype=float)
+                centre = (hull.min(axis=0) + hull.max(axis=0)) / 2.0
+                hull = hull - centre
+                pose = pose.copy()
+                pose[:3, 3] = pose[:3, 3] + pose[:3, :3] @ centre
                 k, r, dm = KIND_MESH, BULLET_MARGIN, np.array([total, len(hull), 0.0])
                 b = float(np.max(np.linalg.norm(hull, axis=1))) + r
                 verts.append(hull)
