@@ -187,8 +187,8 @@ class Robot:
         ``"flange"``, DH frame n), ``"wrist"`` (DH frame n - 2: for a spherical wrist its origin is the
         wrist centre, where the last three joint axes meet) and ``"shoulder"`` (link 2's frame: its origin
         lies on joint 2's axis, the centre of an industrial arm's reach). A URDF robot: every URDF link
-        name, ``"tool0"``/``"flange"`` (the group's tip link), ``"wrist"`` (body n - 2's frame) and
-        ``"shoulder"`` (body 2's)."""
+        name, ``"tool0"``/``"flange"`` (the group's tip link, unless the URDF has links of those names),
+        ``"wrist"`` (body n - 2's frame) and ``"shoulder"`` (body 2's)."""
         if self.tree is not None:
             return tuple(self.tree.bodies) + tuple(_NAMED_FRAMES)
         return tuple(link.name for link in self.links) + tuple(_NAMED_FRAMES)
@@ -196,14 +196,14 @@ class Robot:
     def _tree_frame(self, name: str) -> tuple[int, np.ndarray]:
         """(body index, 4x4 pose in that body's frame) of a named frame of a URDF robot."""
         tree = self.tree
+        if name in tree.bodies:
+            return tree.bodies[name]
         if name in ("tool0", "flange"):
             return tree.bodies[tree.tip]
         if name == "wrist":
             return max(self.dof - 2, 0), np.eye(4)
         if name == "shoulder":
             return min(2, self.dof), np.eye(4)
-        if name in tree.bodies:
-            return tree.bodies[name]
         raise ValueError(f"robot {self.name!r} has no frame {name!r}; frames: {', '.join(self.frame_names)}")
 
     def frame_index(self, name: str) -> int:

@@ -2,7 +2,7 @@
 ``envs.robot.Robot`` (a dict) whose kinematics is a per-joint transform chain (``parts.UrdfTree``).
 
 What is read (plain ``xml.etree``): links (inertial, collision box / cylinder / sphere / mesh with its
-origin); joints (revolute, continuous, prismatic, fixed; origin xyz + rpy, axis, limit lower / upper /
+origin, and PyBullet's capsule extension); joints (revolute, continuous, prismatic, fixed; origin xyz + rpy, axis, limit lower / upper /
 effort / velocity, mimic); from the SRDF its groups (``chain``, ``joint``, ``group`` members), group
 states and ``disable_collisions`` pairs. Mesh paths: ``package://NAME/rest`` is looked up next to the
 URDF as ``NAME/rest``, then ``rest``, then ``../NAME/rest`` (the ROS layout, URDF in ``NAME/urdf/``);
@@ -12,7 +12,9 @@ moving body's mesh.
 
 The planning group: ``group`` names an SRDF group (default: the SRDF's first), or is a list of joint
 names; without an SRDF and ``group`` every movable joint is planned. The group's joints must lie on
-one path from the root (a serial chain): each moves one *body*, the links rigidly attached to its
+one path from the root (a serial chain); the tip (``Robot.fk``'s frame) is the SRDF chain's tip link,
+else the last group joint's child followed down fixed joints while a link has one child. Each group
+joint moves one *body*, the links rigidly attached to its
 child link (through fixed joints and through the movable joints outside the group, which are held at
 ``hold[name]``, or at the value their ``mimic`` gives, or at 0 when 0 is inside their limits, else at
 their lower limit). A continuous joint is planned over one turn, [-pi, pi].
@@ -193,8 +195,8 @@ def _collision(element: ET.Element, urdf_dir: Path, link: str, where: str) -> Co
         return CollisionShape("box", pose, tuple(size), link=link)
     if shape.tag == "sphere":
         return CollisionShape("sphere", pose, (_number(shape, "radius", where),), link=link)
-    if shape.tag == "cylinder":
-        return CollisionShape("cylinder", pose, (_number(shape, "radius", where), _number(shape, "length", where)),
+    if shape.tag in ("cylinder", "capsule"):  # capsule: PyBullet's extension, written for TOML robots
+        return CollisionShape(shape.tag, pose, (_number(shape, "radius", where), _number(shape, "length", where)),
                               link=link)
     if shape.tag == "mesh":
         filename = shape.get("filename")
@@ -204,7 +206,7 @@ def _collision(element: ET.Element, urdf_dir: Path, link: str, where: str) -> Co
         scale = _floats(shape.get("scale"), 3, f"{where} <mesh scale>", (1.0, 1.0, 1.0))
         vertices = hull_vertices(mesh_vertices(path) * scale, f"{where} ({path})")
         return CollisionShape(MESH, pose, tuple(scale), mesh=str(path), vertices=vertices, link=link)
-    raise RobotFileError(f"{where}: geometry <{shape.tag}> is not box, cylinder, sphere or mesh")
+    raise RobotFileError(f"{where}: geometry <{shape.tag}> is not box, cylinder, sphere, capsule or mesh")
 
 
 def _inertial(element: ET.Element, where: str) -> tuple[float, np.ndarray, np.ndarray]:
@@ -283,10 +285,16 @@ def _parse_urdf(path: Path) -> tuple[ET.Element, dict, dict]:
     return root, links, joints
 
 
-def _resolved_text(root: ET.Element, urdf_dir: Path) -> str:
-    """The URDF with every mesh path absolute; a visual mesh that cannot be found is dropped (PyBullet
-    then draws the collision shapes)."""
+def _resolved_text(root: ET.Element, urdf_dir: Path, joints: dict) -> str:
+    """The URDF with every mesh path absolute and every movable joint's axis of unit length (as read
+    here, by ROS and by Pinocchio; PyBullet would slide a prismatic joint by |axis| q); a visual mesh
+    that cannot be found is dropped (PyBullet then draws the collision shapes)."""
     root = ET.fromstring(ET.tostring(root))
+    for element in root.findall("joint"):
+        joint = joints[element.get("name")]
+        axis = element.find("axis")
+        if joint["kind"] in MOVABLE and axis is not None:
+            axis.set("xyz", " ".join(repr(float(v)) for v in joint["axis"]))
     for link in root.findall("link"):
         for tag in ("collision", "visual"):
             for element in list(link.findall(tag)):
@@ -441,8 +449,10 @@ def read_urdf_robot(path: str | os.PathLike, srdf: str | os.PathLike | None = No
             else:
                 bodies[j["child"]] = (body, T @ j["origin"] @ _motion(j["kind"], j["axis"], held.get(j["name"], 0.0)))
             pending.append(j["child"])
-    if tip is None:
+    if tip is None:  # the last group joint's child, followed down through fixed joints with one child
         tip = joints[group_names[-1]]["child"]
+        while len(below := [j for j in joints.values() if j["parent"] == tip]) == 1 and below[0]["kind"] == "fixed":
+            tip = below[0]["child"]
     for a, b in disabled:
         for link in (a, b):
             if link not in links:
@@ -490,7 +500,7 @@ def read_urdf_robot(path: str | os.PathLike, srdf: str | os.PathLike | None = No
     home = np.array([state[n] if state and n in state else min(max(0.0, lo), hi)
                      for n, lo, hi in zip(group_names, lower, upper)])
     nan = np.full(len(group_names), np.nan)
-    tree = UrdfTree(tuple(chain), bodies, parents, tip, held, group_label, home, _resolved_text(root, urdf_dir))
+    tree = UrdfTree(tuple(chain), bodies, parents, tip, held, group_label, home, _resolved_text(root, urdf_dir, joints))
     return dict(
         name=name or root.get("name") or path.stem, description=description, source=str(path),
         joint_names=tuple(group_names), d=nan, a=nan, alpha=nan, offset=nan,
