@@ -1,0 +1,96 @@
+#!/usr/bin/env python
+"""MotionBenchMaker's published problems (request/scene YAML pairs, as VAMP ships them) planned one by
+one, reported per family and overall in the columns of VAMP's evaluate_mbm: solved / valid / total,
+planning time (min, 25%, median, mean, 75%, 95%, max), simplification time, path length before and
+after simplification, checks, and how many returned paths an independent PyBullet World accepts at
+0.2 degrees. Problems whose start or goal is invalid in either backend are listed with the reason.
+
+    tar xjf ../shared/benchmarks/mbm-panda/problems.tar.bz2 -C /tmp
+    python scripts/bench_mbm.py --mbm /tmp/problems --robot panda --checker fast [--time 1.0]
+                                [--planner RRTConnect] [--limit N] [--seed 0] [--out out/mbm_fast.json]
+
+Prints the table and writes JSON (every problem's record, the summary, the machine).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _cli import fail, write_json  # noqa: E402
+
+from envs import BACKENDS, Robot, make_checker  # noqa: E402
+from envs.collision.benchmarks import machine_info  # noqa: E402
+from planners import mbm_bench  # noqa: E402
+from planners.mbm_problems import MbmError, read_folder  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--mbm", required=True, help="folder of request/scene pairs, or of such folders (one per family)")
+    parser.add_argument("--robot", default="panda", help="robot name or URDF path (default panda)")
+    parser.add_argument("--checker", choices=BACKENDS, default="fast", help="collision backend that plans")
+    parser.add_argument("--planner", default="RRTConnect")
+    parser.add_argument("--time", type=float, default=1.0, help="time limit per problem (s)")
+    parser.add_argument("--limit", type=int, default=None, help="at most this many problems per family")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first problem (then +1 each)")
+    parser.add_argument("--kernel-configs", type=int, default=20000,
+                        help="random configurations timed in one batch for the kernel's time per check")
+    parser.add_argument("--out", default=None, help="JSON file (default out/mbm_<checker>.json)")
+    args = parser.parse_args()
+    if not args.time > 0 or (args.limit is not None and args.limit < 1):
+        fail("--time must be positive and --limit at least 1")
+    try:
+        robot = Robot.load(args.robot)
+        problems = read_folder(args.mbm, robot, limit=args.limit)
+    except (MbmError, ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    out = args.out or f"out/mbm_{args.checker}.json"
+    print(f"{len(problems)} problems from {args.mbm} for {robot.name} ({robot.dof} joints), planned with "
+          f"{args.planner} on the {args.checker} backend, {args.time:g} s each")
+    done = []
+
+    def progress(record: dict) -> None:
+        done.append(record)
+        if len(done) % 25 == 0 or len(done) == len(problems):
+            solved = sum(r["solved"] for r in done)
+            print(f"  {len(done)}/{len(problems)} done, {solved} solved", flush=True)
+
+    t0 = time.perf_counter()
+    records = mbm_bench.run(problems, robot, args.checker, args.planner, args.time, args.seed, progress)
+    wall = time.perf_counter() - t0
+    summary = mbm_bench.summarise(records)
+    import numpy as np
+
+    checker = make_checker(robot, problems[0].scene, backend=args.checker)
+    kernel = mbm_bench.kernel_time_per_check(checker, [p.scene for p in problems[:: max(1, len(problems) // 60)]],
+                                             args.kernel_configs if args.checker == "fast" else 2000,
+                                             np.random.default_rng(args.seed))
+    checker.close()
+    print()
+    print(mbm_bench.table(summary))
+    overall = summary["all"]
+    print(f"\nkernel (is_valid_batch, random configurations): {1e6 * kernel:.1f} us per configuration; planning: "
+          f"{1e6 * overall['time_per_check']['median']:.1f} us per check (median over problems), the rest OMPL and "
+          f"Python; whole run {wall:.1f} s")
+    invalid = [r for r in records if not r["valid_both"]]
+    if invalid:
+        print(f"\n{len(invalid)} problems with a start or goal invalid in a backend:")
+        for r in invalid:
+            print(f"  {r['family']} {r['index']:04d}: " + "; ".join(r["reasons"]))
+    unsolved = [r for r in records if r["valid"] and not r["solved"]]
+    if unsolved:
+        print(f"{len(unsolved)} valid problems not solved within {args.time:g} s: "
+              + ", ".join(f"{r['family']} {r['index']:04d}" for r in unsolved))
+    write_json(out, {"machine": machine_info(), "robot": robot.name, "checker": args.checker, "planner": args.planner,
+                     "time_limit": args.time, "seed": args.seed, "kernel_seconds_per_check": kernel, "wall_seconds": wall,
+                     "summary": summary, "problems": records})
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
