@@ -7,6 +7,10 @@ tables, writes JSON, and exits 1 if any miss is deeper than 1 mm.
 
     python scripts/check_agreement.py [--configs 8000] [--random-per-family 5] [--boundary 200]
                                       [--out out/agreement.json]
+
+Any robot (``--robot panda`` or a URDF path) and MotionBenchMaker's published scenes instead of the
+standard ones (``--mbm DIR``: every scene of the folder, ``--configs`` in each; ``--mbm-limit N``: the
+first N per family). ``--miss-depth`` (mm, default 1) sets the depth that fails the run.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cli import fail, write_json  # noqa: E402
 
 from envs.collision.agreement import MISS_DEPTH, run_agreement  # noqa: E402
+from envs import Robot  # noqa: E402
 from envs.collision.benchmarks import machine_info  # noqa: E402
 
 
@@ -30,10 +35,28 @@ def main() -> int:
                         help="segments per scene bisected to PyBullet's collision boundary (2 configurations each)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="out/agreement.json", help="JSON file to write")
+    parser.add_argument("--robot", default="irb140", help="robot name or URDF path (default irb140)")
+    parser.add_argument("--mbm", default=None, help="a MotionBenchMaker problem folder: check in its scenes")
+    parser.add_argument("--mbm-limit", type=int, default=None, help="with --mbm: the first N scenes per family")
+    parser.add_argument("--miss-depth", type=float, default=MISS_DEPTH * 1000,
+                        help="PyBullet penetration (mm) of a fast-valid configuration that fails the run")
     args = parser.parse_args()
-    if args.configs < 1 or args.random_per_family < 0 or args.boundary < 0:
-        fail("--configs must be at least 1, --random-per-family and --boundary at least 0")
-    uniform, boundary = run_agreement(args.configs, args.random_per_family, args.seed, args.boundary)
+    if args.configs < 1 or args.random_per_family < 0 or args.boundary < 0 or not args.miss_depth >= 0:
+        fail("--configs must be at least 1, --random-per-family, --boundary and --miss-depth at least 0")
+    try:
+        robot = Robot.load(args.robot)
+        scene_list = None
+        if args.mbm is not None:
+            from planners.mbm_problems import MbmError, read_folder
+
+            try:
+                scene_list = [p.scene for p in read_folder(args.mbm, robot, limit=args.mbm_limit)]
+            except MbmError as exc:
+                fail(str(exc))
+    except (ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    uniform, boundary = run_agreement(args.configs, args.random_per_family, args.seed, args.boundary, robot=robot,
+                                      scene_list=scene_list)
     print(f"{'scene':<14}{'configs':>9}{'valid':>8}{'misses':>8}{'false alarms':>14}"
           f"{'boundary':>10}{'misses':>8}{'false alarms':>14}")
     for row, near in zip(uniform.rows, boundary.rows or [None] * len(uniform.rows)):
@@ -50,12 +73,15 @@ def main() -> int:
               f"({100 * result.false_alarm_share:.3f}% of the configurations PyBullet calls valid)")
         for which, label in (("misses", "misses by PyBullet's depth"), ("false_alarms", "false alarms by the fast depth")):
             print("  " + label + ": " + ", ".join(f"{k} {v}" for k, v in result.histogram(which)))
-    write_json(args.out, {"machine": machine_info(), "uniform": uniform.to_json(), "boundary": boundary.to_json()})
+    write_json(args.out, {"machine": machine_info(), "robot": robot.name, "mbm": args.mbm, "miss_depth_mm": args.miss_depth,
+                          "uniform": uniform.to_json(), "boundary": boundary.to_json()})
     print(f"wrote {args.out}")
-    deep = uniform.deep_misses + boundary.deep_misses
+    limit = args.miss_depth / 1000
+    deep = sum(d > limit for d in uniform.miss_depths + boundary.miss_depths)
+    print(f"misses deeper than {args.miss_depth:g} mm: {deep}")
     if deep:
         print(f"check_agreement.py: error: {deep} configurations valid for the fast backend "
-              f"penetrate deeper than {MISS_DEPTH * 1000:g} mm in PyBullet", file=sys.stderr)
+              f"penetrate deeper than {args.miss_depth:g} mm in PyBullet", file=sys.stderr)
         return 1
     return 0
 

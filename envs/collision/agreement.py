@@ -128,14 +128,14 @@ def standard_and_random_scenes(random_per_family: int) -> list[scenes.Scene]:
 
 
 def run_agreement(configs_per_scene: int, random_per_family: int, seed: int = 0, boundary_per_scene: int = 0,
-                  robot: Robot | None = None) -> tuple[Agreement, Agreement]:
-    """``compare`` in every scene of ``standard_and_random_scenes(random_per_family)`` on
-    ``configs_per_scene`` uniformly random configurations (one seeded stream), and on
+                  robot: Robot | None = None, scene_list: list[scenes.Scene] | None = None) -> tuple[Agreement, Agreement]:
+    """``compare`` in every scene of ``scene_list`` (default ``standard_and_random_scenes(random_per_family)``)
+    on ``configs_per_scene`` uniformly random configurations (one seeded stream), and on
     ``2 * boundary_per_scene`` next to PyBullet's collision boundary: (uniform, boundary) totals."""
     robot = robot or Robot.load()
     rng = np.random.default_rng(seed)
     uniform, boundary = Agreement(), Agreement()
-    for scene in standard_and_random_scenes(random_per_family):
+    for scene in scene_list if scene_list is not None else standard_and_random_scenes(random_per_family):
         Q = rng.uniform(robot.lower, robot.upper, size=(configs_per_scene, robot.dof))
         uniform.add(compare(robot, scene, Q))
         if boundary_per_scene:
