@@ -8,9 +8,9 @@ interpolation), path length (joint-space Euclidean, rad) before and after simpli
 checker's checks while planning, and whether an independent PyBullet ``World`` accepts every segment
 of the returned path at ``RECHECK_RESOLUTION`` (0.2 degrees per joint). Per family and overall:
 solved / valid / total and the statistics (min, 25%, median, mean, 75%, 95%, max) of planning time;
-the medians and means of the rest; the kernel's own time per configuration, from a batch of random
-configurations in the family's scenes, against the planning time per check (the rest is OMPL and
-Python).
+the medians and means of the rest; the kernel's own time per configuration, from batches of random
+configurations in the problems' scenes (fastest of three runs), against the planning time per check
+(the rest is OMPL and Python).
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from envs.collision.bullet.world import World
 from envs.collision.factory import make_checker
+from envs.collision.protocol import CollisionChecker
 from planners.mbm_problems import MbmProblem
 
 #: Per-joint step (rad) of the independent PyBullet re-check of every returned path.
@@ -33,14 +33,16 @@ NOT_SIMPLIFYING = ("verify", "interpolate")
 QUANTILES = (("min", 0.0), ("p25", 25.0), ("median", 50.0), ("p75", 75.0), ("p95", 95.0), ("max", 100.0))
 
 
-def path_accepted(world: World, path: np.ndarray, resolution: float = RECHECK_RESOLUTION) -> bool:
-    """Whether ``world`` accepts every segment of ``path`` ((m, n) rad) at ``resolution`` per joint."""
+def path_accepted(world: CollisionChecker, path: np.ndarray, resolution: float = RECHECK_RESOLUTION) -> bool:
+    """Whether ``world`` (a PyBullet ``World``) accepts every segment of ``path`` ((m, n) rad) at
+    ``resolution`` per joint."""
     return len(path) > 0 and all(world.motion_valid(a, b, resolution) for a, b in zip(path[:-1], path[1:]))
 
 
-def run_problem(problem: MbmProblem, checker, world: World, planner: str, time_limit: float, seed: int) -> dict:
-    """Plan one problem with ``checker`` (already in ``problem.scene``) and re-check with ``world``
-    (likewise): the record ``summarise`` reads."""
+def run_problem(problem: MbmProblem, checker, world: CollisionChecker, planner: str, time_limit: float, seed: int,
+                params: dict | None = None) -> dict:
+    """Plan one problem with ``checker`` (already in ``problem.scene``; ``params``: the planner's OMPL
+    parameters) and re-check with ``world`` (likewise): the record ``summarise`` reads."""
     import planners
 
     record = {"family": problem.family, "index": problem.index, "request": problem.request}
@@ -56,7 +58,8 @@ def run_problem(problem: MbmProblem, checker, world: World, planner: str, time_l
     if not record["valid"]:
         record["solved"] = False
         return record
-    plan = planners.plan(checker, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed)
+    plan = planners.plan(checker, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed,
+                         **(params or {}))
     record.update(
         solved=bool(plan.solved), planning_time=plan.planning_time,
         simplify_time=float(sum(v for k, v in plan.step_times.items() if k not in NOT_SIMPLIFYING)),
@@ -67,33 +70,37 @@ def run_problem(problem: MbmProblem, checker, world: World, planner: str, time_l
     return record
 
 
-def kernel_time_per_check(checker, scene_list, configs: int, rng: np.random.Generator) -> float:
+def kernel_time_per_check(checker, scene_list, configs: int, rng: np.random.Generator, repeats: int = 3) -> float:
     """Seconds per configuration of ``checker.is_valid_batch`` over ``configs`` uniform configurations
-    spread over ``scene_list``."""
+    spread over ``scene_list``, the fastest of ``repeats`` runs per scene (on a shared machine the
+    fastest is the closest to the code's own cost)."""
     robot = checker.robot
     per = max(1, configs // max(1, len(scene_list)))
     total, count = 0.0, 0
     for scene in scene_list:
         checker.set_scene(scene)
         Q = rng.uniform(robot.lower, robot.upper, size=(per, robot.dof))
-        t0 = time.perf_counter()
-        checker.is_valid_batch(Q)
-        total += time.perf_counter() - t0
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            checker.is_valid_batch(Q)
+            best = min(best, time.perf_counter() - t0)
+        total += best
         count += per
     return total / count
 
 
 def run(problems: list[MbmProblem], robot, backend: str, planner: str = "RRTConnect", time_limit: float = 1.0,
-        seed: int = 0, progress=None) -> list[dict]:
-    """``run_problem`` for every problem (one checker and one re-checking World for all); ``progress``
-    is called with each record."""
+        seed: int = 0, progress=None, params: dict | None = None) -> list[dict]:
+    """``run_problem`` for every problem (one checker and one re-checking World for all; ``params``:
+    the planner's OMPL parameters); ``progress`` is called with each record."""
     records = []
     checker = make_checker(robot, problems[0].scene, backend=backend)
-    with World(robot, problems[0].scene) as world:
+    with make_checker(robot, problems[0].scene, backend="bullet") as world:
         for k, problem in enumerate(problems):
             checker.set_scene(problem.scene)
             world.set_scene(problem.scene)
-            record = run_problem(problem, checker, world, planner, time_limit, seed + k)
+            record = run_problem(problem, checker, world, planner, time_limit, seed + k, params)
             records.append(record)
             if progress is not None:
                 progress(record)

@@ -7,14 +7,17 @@ after simplification, checks, and how many returned paths an independent PyBulle
 
     tar xjf ../shared/benchmarks/mbm-panda/problems.tar.bz2 -C /tmp
     python scripts/bench_mbm.py --mbm /tmp/problems --robot panda --checker fast [--time 1.0]
-                                [--planner RRTConnect] [--limit N] [--seed 0] [--out out/mbm_fast.json]
+                                [--planner RRTConnect] [--param range=1.0] [--limit N] [--seed 0]
+                                [--out out/mbm_fast.json]
 
-Prints the table and writes JSON (every problem's record, the summary, the machine).
+Prints the table and writes JSON (every problem's record, the summary, the machine and its load
+average: the times are wall-clock, so a busy machine lengthens them).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -34,6 +37,8 @@ def main() -> int:
     parser.add_argument("--robot", default="panda", help="robot name or URDF path (default panda)")
     parser.add_argument("--checker", choices=BACKENDS, default="fast", help="collision backend that plans")
     parser.add_argument("--planner", default="RRTConnect")
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="an OMPL parameter of the planner (repeatable), e.g. range=1.0")
     parser.add_argument("--time", type=float, default=1.0, help="time limit per problem (s)")
     parser.add_argument("--limit", type=int, default=None, help="at most this many problems per family")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first problem (then +1 each)")
@@ -43,6 +48,12 @@ def main() -> int:
     args = parser.parse_args()
     if not args.time > 0 or (args.limit is not None and args.limit < 1):
         fail("--time must be positive and --limit at least 1")
+    params = {}
+    for pair in args.param:
+        if "=" not in pair:
+            fail(f"--param must look like NAME=VALUE, got {pair!r}")
+        name, value = pair.split("=", 1)
+        params[name.strip()] = value.strip()
     try:
         robot = Robot.load(args.robot)
         problems = read_folder(args.mbm, robot, limit=args.limit)
@@ -50,7 +61,8 @@ def main() -> int:
         fail(str(exc))
     out = args.out or f"out/mbm_{args.checker}.json"
     print(f"{len(problems)} problems from {args.mbm} for {robot.name} ({robot.dof} joints), planned with "
-          f"{args.planner} on the {args.checker} backend, {args.time:g} s each")
+          f"{args.planner} {' '.join(args.param)} on the {args.checker} backend, {args.time:g} s each")
+    load_before = os.getloadavg()
     done = []
 
     def progress(record: dict) -> None:
@@ -60,7 +72,10 @@ def main() -> int:
             print(f"  {len(done)}/{len(problems)} done, {solved} solved", flush=True)
 
     t0 = time.perf_counter()
-    records = mbm_bench.run(problems, robot, args.checker, args.planner, args.time, args.seed, progress)
+    try:
+        records = mbm_bench.run(problems, robot, args.checker, args.planner, args.time, args.seed, progress, params)
+    except ValueError as exc:  # a planner or parameter name planners.plan refuses
+        fail(str(exc))
     wall = time.perf_counter() - t0
     summary = mbm_bench.summarise(records)
     import numpy as np
@@ -73,9 +88,10 @@ def main() -> int:
     print()
     print(mbm_bench.table(summary))
     overall = summary["all"]
-    print(f"\nkernel (is_valid_batch, random configurations): {1e6 * kernel:.1f} us per configuration; planning: "
+    print(f"\nkernel (is_valid_batch, random configurations, fastest of 3): {1e6 * kernel:.1f} us per configuration; planning: "
           f"{1e6 * overall['time_per_check']['median']:.1f} us per check (median over problems), the rest OMPL and "
-          f"Python; whole run {wall:.1f} s")
+          f"Python; whole run {wall:.1f} s; load average {load_before[0]:.1f} before, {os.getloadavg()[0]:.1f} after "
+          f"on {os.cpu_count()} cores")
     invalid = [r for r in records if not r["valid_both"]]
     if invalid:
         print(f"\n{len(invalid)} problems with a start or goal invalid in a backend:")
@@ -86,7 +102,7 @@ def main() -> int:
         print(f"{len(unsolved)} valid problems not solved within {args.time:g} s: "
               + ", ".join(f"{r['family']} {r['index']:04d}" for r in unsolved))
     write_json(out, {"machine": machine_info(), "robot": robot.name, "checker": args.checker, "planner": args.planner,
-                     "time_limit": args.time, "seed": args.seed, "kernel_seconds_per_check": kernel, "wall_seconds": wall,
+                     "params": params, "load_average": [load_before[0], os.getloadavg()[0]], "time_limit": args.time, "seed": args.seed, "kernel_seconds_per_check": kernel, "wall_seconds": wall,
                      "summary": summary, "problems": records})
     print(f"wrote {out}")
     return 0
