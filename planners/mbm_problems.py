@@ -2,24 +2,27 @@
 
 A folder holds ``requestNNNN.yaml`` (a MoveIt MotionPlanRequest: ``start_state.joint_state`` names and
 positions, ``goal_constraints[0].joint_constraints`` one joint goal per planned joint) beside
-``sceneNNNN.yaml`` (a MoveIt PlanningScene, read by ``scenes.load``), one pair per problem; a folder
+``sceneNNNN.yaml`` (a MoveIt PlanningScene, read by ``scenes.moveit``), one pair per problem; a folder
 of such folders (``problems/box_panda``, ...) is read family by family, the family being the folder's
 name less a trailing ``_panda``. The joint values are matched to the robot's planning-group joints by
 name; start-state values of joints outside the group must equal the robot's held values (the Panda's
-fixed fingers need none). ``MbmError`` names the file and entry at fault.
+fixed fingers need none). A ``.tar.bz2`` / ``.tar.gz`` / ``.tar`` archive of such folders is unpacked
+into cellplan's temporary folder first; ``"published"`` names the shipped archive of the published
+Panda sets (``scenes/data/motionbenchmaker/published``). ``MbmError`` names the file and entry at fault.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import tarfile
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-import scenes
-from scenes import Scene
+from scenes import Scene, moveit
 
 
 class MbmError(ValueError):
@@ -47,15 +50,46 @@ def family_name(folder: Path) -> str:
     return re.sub(r"_panda$", "", folder.name)
 
 
+#: The name of the shipped archive of the published Panda problems.
+PUBLISHED = "published"
+
+_UNPACKED: dict[str, Path] = {}
+
+
+def published_archive() -> Path:
+    """The shipped archive of MotionBenchMaker's published Panda problems."""
+    return Path(str(resources.files("scenes") / "data" / "motionbenchmaker" / "published" / "problems.tar.bz2"))
+
+
+def source_folder(source: str | os.PathLike) -> Path:
+    """The folder to read for ``source``: ``PUBLISHED``, an archive (unpacked once per process into
+    cellplan's temporary folder), or a folder as it is."""
+    from cellio.tempfiles import temp_folder
+
+    path = published_archive() if os.fspath(source) == PUBLISHED else Path(source)
+    if not path.is_file() or not path.name.endswith((".tar", ".tar.bz2", ".tar.gz", ".tgz")):
+        return path
+    key = str(path.resolve())
+    if key not in _UNPACKED:
+        target = Path(temp_folder()) / f"mbm-{len(_UNPACKED)}"
+        try:
+            with tarfile.open(path) as archive:
+                archive.extractall(target, filter="data")
+        except (tarfile.TarError, OSError) as exc:
+            raise MbmError(f"{path}: cannot unpack the archive ({exc})") from None
+        _UNPACKED[key] = target
+    return _UNPACKED[key]
+
+
 def family_folders(folder: str | os.PathLike) -> list[Path]:
-    """The problem folders under ``folder``: itself when it holds request files, else its sub-folders
-    that do (sorted by name)."""
-    folder = Path(folder)
+    """The problem folders under ``folder`` (see ``source_folder``): itself when it holds request
+    files, else its sub-folders that do, at any depth (sorted by path)."""
+    folder = source_folder(folder)
     if not folder.is_dir():
         raise MbmError(f"{folder}: no such folder of MotionBenchMaker problems")
     if any(_REQUEST.search(p.name) for p in folder.iterdir()):
         return [folder]
-    found = sorted(p for p in folder.iterdir() if p.is_dir() and any(_REQUEST.search(f.name) for f in p.iterdir()))
+    found = sorted(p for p in folder.rglob("*") if p.is_dir() and any(_REQUEST.search(f.name) for f in p.iterdir()))
     if not found:
         raise MbmError(f"{folder}: holds no requestNNNN.yaml files, nor folders of them")
     return found
@@ -70,14 +104,19 @@ def _joint_values(names, positions, where: str) -> dict[str, float]:
         raise MbmError(f"{where}: joint positions must be numbers, got {positions!r}") from None
 
 
-def read_request(path: Path, robot) -> tuple[np.ndarray, np.ndarray]:
-    """(start, goal), (n,) each in ``robot``'s group order, from a MotionPlanRequest YAML file."""
+def _yaml(path: Path):
+    """A YAML file's data (libyaml's safe loader where installed: 600 problems in seconds)."""
     import yaml
 
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as exc:
         raise MbmError(f"{path}: not valid YAML ({exc})") from None
+
+
+def read_request(path: Path, robot) -> tuple[np.ndarray, np.ndarray]:
+    """(start, goal), (n,) each in ``robot``'s group order, from a MotionPlanRequest YAML file."""
+    data = _yaml(path)
     try:
         state = data["start_state"]["joint_state"]
         constraints = data["goal_constraints"][0]["joint_constraints"]
@@ -115,9 +154,9 @@ def read_folder(folder: str | os.PathLike, robot, limit: int | None = None) -> l
             if not scene_file.is_file():
                 raise MbmError(f"{request}: its scene file {scene_file.name} is missing")
             try:
-                scene = scenes.load(str(scene_file))
+                scene = moveit.parse(_yaml(scene_file), str(scene_file))
             except (ValueError, KeyError) as exc:
-                raise MbmError(f"{scene_file}: {exc}") from None
+                raise MbmError(str(exc) if str(scene_file) in str(exc) else f"{scene_file}: {exc}") from None
             start, goal = read_request(request, robot)
             problems.append(MbmProblem(family_name(family_folder), index, scene, start, goal, str(request)))
     return problems

@@ -5,11 +5,12 @@ planning time (min, 25%, median, mean, 75%, 95%, max), simplification time, path
 after simplification, checks, and how many returned paths an independent PyBullet World accepts at
 0.2 degrees. Problems whose start or goal is invalid in either backend are listed with the reason.
 
-    tar xjf ../shared/benchmarks/mbm-panda/problems.tar.bz2 -C /tmp
-    python scripts/bench_mbm.py --mbm /tmp/problems --robot panda --checker fast [--time 1.0]
+    python scripts/bench_mbm.py --mbm published --robot panda --checker fast [--time 1.0]
                                 [--planner RRTConnect] [--param range=1.0] [--limit N] [--seed 0]
                                 [--out out/mbm_fast.json]
 
+``--mbm``: a folder of request/scene pairs or of such folders, an archive of them (.tar.bz2, .tar.gz),
+or ``published``: the shipped archive of the six published Panda families (600 problems).
 Prints the table and writes JSON (every problem's record, the summary, the machine and its load
 average: the times are wall-clock, so a busy machine lengthens them).
 """
@@ -33,7 +34,8 @@ from planners.mbm_problems import MbmError, read_folder  # noqa: E402
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--mbm", required=True, help="folder of request/scene pairs, or of such folders (one per family)")
+    parser.add_argument("--mbm", required=True, help="folder of request/scene pairs, of such folders (one per family), an archive of them, "
+                             "or 'published' (the shipped Panda sets)")
     parser.add_argument("--robot", default="panda", help="robot name or URDF path (default panda)")
     parser.add_argument("--checker", choices=BACKENDS, default="fast", help="collision backend that plans")
     parser.add_argument("--planner", default="RRTConnect")

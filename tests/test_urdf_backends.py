@@ -89,6 +89,17 @@ def test_request_that_misses_a_joint_names_it(tmp_path):
         read_folder(ROOT / "scenes", robot)
 
 
+def test_the_shipped_published_archive_reads_family_by_family(tmp_path):
+    robot = Robot.load("panda")
+    problems = read_folder("published", robot, limit=2)
+    assert len(problems) == 12 and [p.index for p in problems[:2]] == [1, 2]
+    assert problems[0].start.shape == (7,) and len(problems[0].scene.objects) > 3
+    broken = tmp_path / "broken.tar.bz2"
+    broken.write_bytes(b"not an archive")
+    with pytest.raises(MbmError, match="cannot unpack"):
+        read_folder(broken, robot)
+
+
 def test_kuka_iiwa_from_pybullet_data_loads_and_plans():
     import pybullet_data
 

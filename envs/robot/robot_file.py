@@ -43,8 +43,11 @@ def _resolve(name_or_path: str | os.PathLike) -> Path:
         return path
     shipped = resources.files("envs.robot") / "data" / f"{text}.toml"
     if not shipped.is_file():
+        from envs.robot.urdf_reader import shipped_urdf_names
+
         raise FileNotFoundError(
-            f"no robot named {text!r}; shipped robots: {', '.join(shipped_names())} (or give a .toml path)"
+            f"no robot named {text!r}; shipped robots: {', '.join(sorted(shipped_names() + shipped_urdf_names()))} "
+            "(or give a .toml or .urdf path)"
         )
     return Path(str(shipped))
 
