@@ -40,9 +40,11 @@ def path_accepted(world: CollisionChecker, path: np.ndarray, resolution: float =
 
 
 def run_problem(problem: MbmProblem, checker, world: CollisionChecker, planner: str, time_limit: float, seed: int,
-                params: dict | None = None) -> dict:
+                params: dict | None = None, min_states: int = 2) -> dict:
     """Plan one problem with ``checker`` (already in ``problem.scene``; ``params``: the planner's OMPL
-    parameters) and re-check with ``world`` (likewise): the record ``summarise`` reads."""
+    parameters; ``min_states``: as ``planners.plan``, default 2: the waypoints the dense check verified,
+    as VAMP returns them, not interpolated) and re-check with ``world`` (likewise): the record
+    ``summarise`` reads."""
     import planners
 
     record = {"family": problem.family, "index": problem.index, "request": problem.request}
@@ -59,7 +61,7 @@ def run_problem(problem: MbmProblem, checker, world: CollisionChecker, planner: 
         record["solved"] = False
         return record
     plan = planners.plan(checker, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed,
-                         **(params or {}))
+                         min_states=min_states, **(params or {}))
     record.update(
         solved=bool(plan.solved), planning_time=plan.planning_time,
         simplify_time=float(sum(v for k, v in plan.step_times.items() if k not in NOT_SIMPLIFYING)),
@@ -91,16 +93,16 @@ def kernel_time_per_check(checker, scene_list, configs: int, rng: np.random.Gene
 
 
 def run(problems: list[MbmProblem], robot, backend: str, planner: str = "RRTConnect", time_limit: float = 1.0,
-        seed: int = 0, progress=None, params: dict | None = None) -> list[dict]:
+        seed: int = 0, progress=None, params: dict | None = None, min_states: int = 2) -> list[dict]:
     """``run_problem`` for every problem (one checker and one re-checking World for all; ``params``:
-    the planner's OMPL parameters); ``progress`` is called with each record."""
+    the planner's OMPL parameters; ``min_states`` as there); ``progress`` is called with each record."""
     records = []
     checker = make_checker(robot, problems[0].scene, backend=backend)
     with make_checker(robot, problems[0].scene, backend="bullet") as world:
         for k, problem in enumerate(problems):
             checker.set_scene(problem.scene)
             world.set_scene(problem.scene)
-            record = run_problem(problem, checker, world, planner, time_limit, seed + k, params)
+            record = run_problem(problem, checker, world, planner, time_limit, seed + k, params, min_states)
             records.append(record)
             if progress is not None:
                 progress(record)

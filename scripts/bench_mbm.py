@@ -6,7 +6,7 @@ after simplification, checks, and how many returned paths an independent PyBulle
 0.2 degrees. Problems whose start or goal is invalid in either backend are listed with the reason.
 
     python scripts/bench_mbm.py --mbm published --robot panda --checker fast [--time 1.0]
-                                [--planner RRTConnect] [--param range=1.0] [--limit N] [--seed 0]
+                                [--planner RRTConnect] [--param range=1.0] [--min-states 2] [--limit N] [--seed 0]
                                 [--out out/mbm_fast.json]
 
 ``--mbm``: a folder of request/scene pairs or of such folders, an archive of them (.tar.bz2, .tar.gz),
@@ -41,6 +41,8 @@ def main() -> int:
     parser.add_argument("--planner", default="RRTConnect")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="an OMPL parameter of the planner (repeatable), e.g. range=1.0")
+    parser.add_argument("--min-states", type=int, default=2,
+                        help="interpolate returned paths to this many states (default 2: the verified waypoints)")
     parser.add_argument("--time", type=float, default=1.0, help="time limit per problem (s)")
     parser.add_argument("--limit", type=int, default=None, help="at most this many problems per family")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first problem (then +1 each)")
@@ -48,8 +50,8 @@ def main() -> int:
                         help="random configurations timed in one batch for the kernel's time per check")
     parser.add_argument("--out", default=None, help="JSON file (default out/mbm_<checker>.json)")
     args = parser.parse_args()
-    if not args.time > 0 or (args.limit is not None and args.limit < 1):
-        fail("--time must be positive and --limit at least 1")
+    if not args.time > 0 or (args.limit is not None and args.limit < 1) or args.min_states < 2:
+        fail("--time must be positive, --limit at least 1 and --min-states at least 2")
     params = {}
     for pair in args.param:
         if "=" not in pair:
@@ -75,7 +77,8 @@ def main() -> int:
 
     t0 = time.perf_counter()
     try:
-        records = mbm_bench.run(problems, robot, args.checker, args.planner, args.time, args.seed, progress, params)
+        records = mbm_bench.run(problems, robot, args.checker, args.planner, args.time, args.seed, progress, params,
+                                args.min_states)
     except ValueError as exc:  # a planner or parameter name planners.plan refuses
         fail(str(exc))
     wall = time.perf_counter() - t0
@@ -104,7 +107,7 @@ def main() -> int:
         print(f"{len(unsolved)} valid problems not solved within {args.time:g} s: "
               + ", ".join(f"{r['family']} {r['index']:04d}" for r in unsolved))
     write_json(out, {"machine": machine_info(), "robot": robot.name, "checker": args.checker, "planner": args.planner,
-                     "params": params, "load_average": [load_before[0], os.getloadavg()[0]], "time_limit": args.time, "seed": args.seed, "kernel_seconds_per_check": kernel, "wall_seconds": wall,
+                     "params": params, "min_states": args.min_states, "load_average": [load_before[0], os.getloadavg()[0]], "time_limit": args.time, "seed": args.seed, "kernel_seconds_per_check": kernel, "wall_seconds": wall,
                      "summary": summary, "problems": records})
     print(f"wrote {out}")
     return 0
