@@ -39,6 +39,8 @@ _HALF_PI = math.pi / 2
 
 def check_structure(robot) -> None:
     """Raise ``IKError`` unless ``robot``'s DH table is one ``ik`` solves (see the module docstring)."""
+    if robot.tree is not None:
+        raise IKError(f"robot {robot.name!r} comes from a URDF and has no DH table: it has no analytic IK here")
     if robot.dof != 6:
         raise IKError(f"robot {robot.name!r}: analytic IK needs 6 joints, it has {robot.dof}")
     d, a, alpha = robot.d, robot.a, robot.alpha

@@ -7,7 +7,9 @@ a link it is checked against (not its parent or child, not a pair of the robot f
 ``allowed_collisions``). The solids are PyBullet's (``envs.collision.fast.geometry``): the robot's capsules,
 spheres, boxes and cylinders and the scene's boxes, cylinders, spheres and convex mesh parts, with
 Bullet's 1 mm collision margin where Bullet puts it, compared by exact distances (closed form for
-capsule-capsule and capsule-box, GJK otherwise). A pair GJK cannot separate to within 1e-7 m counts as
+capsule-capsule and capsule-box, GJK otherwise). A robot read from a URDF keeps its kinematic chain
+and its meshes: each mesh is checked as its convex hull swept by Bullet's 1 mm margin, which is what
+PyBullet checks for a moving body's mesh (a concave link is thereby filled in, in both backends). A pair GJK cannot separate to within 1e-7 m counts as
 colliding: the backend may call a configuration invalid that PyBullet calls valid (a grazing contact),
 never the reverse. As in World, the fixed base never meets the scene, and a scene that intersects the
 base is refused when it is set.
