@@ -129,3 +129,31 @@ def test_bench_mbm_script_writes_the_table_and_json(tmp_path):
     bad = subprocess.run([sys.executable, "scripts/bench_mbm.py", "--mbm", str(tmp_path / "none")], cwd=ROOT,
                          capture_output=True, text=True)
     assert bad.returncode == 1 and "no such folder" in bad.stderr and "Traceback" not in bad.stderr
+
+
+FIXED_TO_ROOT = """<?xml version="1.0"?>
+<robot name="pedestal">
+  <link name="world"/>
+  <link name="pedestal"><collision><geometry><box size="0.2 0.2 0.2"/></geometry></collision></link>
+  <link name="arm"><collision><origin xyz="0.15 0 0.2"/><geometry><box size="0.3 0.05 0.05"/></geometry></collision></link>
+  <joint name="bolted" type="fixed"><parent link="world"/><child link="pedestal"/><origin xyz="0.5 0 0"/></joint>
+  <joint name="turn" type="revolute"><parent link="pedestal"/><child link="arm"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_links_fixed_to_the_root_are_the_base_in_both_backends(tmp_path):
+    (tmp_path / "pedestal.urdf").write_text(FIXED_TO_ROOT)
+    robot = Robot.load(tmp_path / "pedestal.urdf")
+    np.testing.assert_allclose(robot.frames(robot.home, ["pedestal"])[0, :3, 3], [0.5, 0.0, 0.0])
+    touching = Scene("s", (_box("b", (0.55, 0.0, 0.0), (0.1, 0.1, 0.1)),))
+    for backend in (World, FastChecker):
+        with pytest.raises(ValueError, match="intersects the robot's base"):
+            backend(robot, touching)
+    beside = Scene("s", (_box("b", (0.5, 0.3, 0.2), (0.1, 0.1, 0.1)),))
+    Q = np.linspace(-3, 3, 301)[:, None]
+    with World(robot, beside) as world, FastChecker(robot, beside) as fast:
+        valid = world.is_valid_batch(Q)
+        assert 0.5 < valid.mean() < 1.0  # the arm sweeps through the box
+        np.testing.assert_array_equal(fast.is_valid_batch(Q), valid)

@@ -39,7 +39,7 @@ import numpy as np
 
 from envs.robot.errors import RobotFileError
 from envs.robot.parts import MESH, ChainJoint, CollisionShape, Link, UrdfTree
-from envs.robot.transforms import pose_matrix
+from envs.robot.transforms import pose_matrix, rpy_from_matrix
 
 MOVABLE = ("revolute", "continuous", "prismatic")
 JOINT_TYPES = MOVABLE + ("fixed",)
@@ -285,10 +285,48 @@ def _parse_urdf(path: Path) -> tuple[ET.Element, dict, dict]:
     return root, links, joints
 
 
-def _resolved_text(root: ET.Element, urdf_dir: Path, joints: dict) -> str:
-    """The URDF with every mesh path absolute and every movable joint's axis of unit length (as read
-    here, by ROS and by Pinocchio; PyBullet would slide a prismatic joint by |axis| q); a visual mesh
-    that cannot be found is dropped (PyBullet then draws the collision shapes)."""
+def _origin_element(T: np.ndarray) -> ET.Element:
+    roll, pitch, yaw = rpy_from_matrix(T[:3, :3])
+    return ET.Element("origin", xyz=" ".join(repr(float(v)) for v in T[:3, 3]),
+                      rpy=" ".join(repr(float(v)) for v in (roll, pitch, yaw)))
+
+
+def _merge_into_root(root: ET.Element, bodies: dict, root_link: str) -> None:
+    """Move the links rigidly fixed to the root link (through fixed or held joints) into it: their
+    collision and visual elements go to the root with composed origins, the joints to them go, joints
+    hanging from them hang from the root. PyBullet then treats them as the fixed base, as the fast
+    backend does (neither checks the base against the scene; both refuse a scene touching it)."""
+    merged = {name for name, (body, _) in bodies.items() if body == 0 and name != root_link}
+    if not merged:
+        return
+    links = {element.get("name"): element for element in root.findall("link")}
+    for name in merged:
+        T = bodies[name][1]
+        for tag in ("visual", "collision"):
+            for element in links[name].findall(tag):
+                local = _origin(element, name)
+                for old in element.findall("origin"):
+                    element.remove(old)
+                element.insert(0, _origin_element(T @ local))
+                links[root_link].append(element)
+        root.remove(links[name])
+    for joint in list(root.findall("joint")):
+        parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+        if child in merged:
+            root.remove(joint)
+        elif parent in merged:
+            joint.find("parent").set("link", root_link)
+            local = _origin(joint, joint.get("name"))
+            for old in joint.findall("origin"):
+                joint.remove(old)
+            joint.insert(0, _origin_element(bodies[parent][1] @ local))
+
+
+def _resolved_text(root: ET.Element, urdf_dir: Path, joints: dict, bodies: dict, root_link: str) -> str:
+    """The URDF with every mesh path absolute, every movable joint's axis of unit length (as read
+    here, by ROS and by Pinocchio; PyBullet would slide a prismatic joint by |axis| q) and the links
+    fixed to the root merged into it (``_merge_into_root``); a visual mesh that cannot be found is
+    dropped (PyBullet then draws the collision shapes)."""
     root = ET.fromstring(ET.tostring(root))
     for element in root.findall("joint"):
         joint = joints[element.get("name")]
@@ -307,6 +345,7 @@ def _resolved_text(root: ET.Element, urdf_dir: Path, joints: dict) -> str:
                     if tag == "collision":
                         raise
                     link.remove(element)
+    _merge_into_root(root, bodies, root_link)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -500,7 +539,7 @@ def read_urdf_robot(path: str | os.PathLike, srdf: str | os.PathLike | None = No
     home = np.array([state[n] if state and n in state else min(max(0.0, lo), hi)
                      for n, lo, hi in zip(group_names, lower, upper)])
     nan = np.full(len(group_names), np.nan)
-    tree = UrdfTree(tuple(chain), bodies, parents, tip, held, group_label, home, _resolved_text(root, urdf_dir, joints))
+    tree = UrdfTree(tuple(chain), bodies, parents, tip, held, group_label, home, _resolved_text(root, urdf_dir, joints, bodies, root_link))
     return dict(
         name=name or root.get("name") or path.stem, description=description, source=str(path),
         joint_names=tuple(group_names), d=nan, a=nan, alpha=nan, offset=nan,

@@ -146,6 +146,8 @@ class World:
         for j in range(p.getNumJoints(self._robot_id, physicsClientId=cid)):
             self._link_names[j] = p.getJointInfo(self._robot_id, j, physicsClientId=cid)[12].decode()
         index = {name: j for j, name in self._link_names.items()}
+        if self.robot.tree is not None:  # links fixed to the root are part of the base (urdf_reader)
+            index.update({name: -1 for name, (body, _) in self.robot.tree.bodies.items() if body == 0 and name not in index})
         # setCollisionFilterPair does not act on self-collision pairs: filter them when reading contacts.
         self._allowed_pairs = {(index[a], index[b]) for a, b in self.robot.allowed_collisions}
         self._allowed_pairs |= {(j, i) for i, j in self._allowed_pairs}
@@ -170,7 +172,8 @@ class World:
         by_name = {row[1].decode(): row[0] for row in info}
         self._joints = [by_name[name] for name in self.robot.joint_names]
         for name, value in self.robot.tree.held.items():
-            p.resetJointState(rid, by_name[name], value, physicsClientId=cid)
+            if name in by_name:  # a held joint between links fixed to the root is merged into the base
+                p.resetJointState(rid, by_name[name], value, physicsClientId=cid)
         self._dofs = [row[0] for row in info if row[2] != p.JOINT_FIXED]
         self._dof_values = np.array([self.robot.tree.held.get(row[1].decode(), 0.0) for row in info if row[2] != p.JOINT_FIXED])
         self._group_dofs = [self._dofs.index(j) for j in self._joints]

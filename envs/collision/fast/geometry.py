@@ -151,19 +151,15 @@ def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
     """``robot_geometry`` of a robot read from a URDF: its joint chain as ``dh`` (see ``CHAIN_COLUMNS``),
     its primitives as for a TOML robot, its meshes as ``KIND_MESH`` hulls, and the self pairs PyBullet
     checks: shapes of two different URDF links that are not parent and child in the URDF's tree and
-    not a ``disable_collisions`` pair of the SRDF (links merged into one moving body included)."""
+    not a ``disable_collisions`` pair of the SRDF (links merged into one moving body included; links
+    fixed to the root are part of PyBullet's base, ``envs.robot.urdf_reader``, so PyBullet may skip
+    more of their pairs: never fewer)."""
     tree = robot.tree
     link, kind, radius, local, dims, bound, owner, verts = [], [], [], [], [], [], [], []
     total = 0
     for i, lk in enumerate(robot.links):
         for shape in lk.shapes:
             pose = np.asarray(shape.pose, dtype=float)
-            if i == 0 and shape.link != lk.name:
-                raise ValueError(
-                    f"robot {robot.name!r}: link {shape.link!r} with collision shapes is fixed to the root link "
-                    f"{lk.name!r}; PyBullet checks it against the scene but the fast backend never checks the root "
-                    "body's shapes against it: merge it into the root link in the URDF"
-                )
             if shape.kind == "mesh":
                 # Centred on its bounding box, so that the bounding sphere is tight and GJK starts well.
                 hull = np.asarray(shape.vertices, dtype=float)
