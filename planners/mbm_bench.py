@@ -93,11 +93,13 @@ def kernel_time_per_check(checker, scene_list, configs: int, rng: np.random.Gene
 
 
 def run(problems: list[MbmProblem], robot, backend: str, planner: str = "RRTConnect", time_limit: float = 1.0,
-        seed: int = 0, progress=None, params: dict | None = None, min_states: int = 2) -> list[dict]:
+        seed: int = 0, progress=None, params: dict | None = None, min_states: int = 2,
+        margin: float = 0.0) -> list[dict]:
     """``run_problem`` for every problem (one checker and one re-checking World for all; ``params``:
-    the planner's OMPL parameters; ``min_states`` as there); ``progress`` is called with each record."""
+    the planner's OMPL parameters; ``min_states`` as there; ``margin``: the clearance, m, the planning
+    checker keeps); ``progress`` is called with each record."""
     records = []
-    checker = make_checker(robot, problems[0].scene, backend=backend)
+    checker = make_checker(robot, problems[0].scene, backend=backend, margin=margin)
     with make_checker(robot, problems[0].scene, backend="bullet") as world:
         for k, problem in enumerate(problems):
             checker.set_scene(problem.scene)

@@ -40,23 +40,27 @@ def test_mesh_links_agree_with_pybullet(toy):  # noqa: F811
     with World(robot, scene) as world, FastChecker(robot, scene) as fast:
         a, b = fast.is_valid_batch(Q), world.is_valid_batch(Q)
         assert 0.2 < b.mean() < 0.95  # both outcomes occur
-        assert not np.any(a & ~b)  # never valid where PyBullet finds a contact
+        # The fast backend checks the mesh hull exactly, PyBullet sweeps it by its 1 mm margin: where
+        # only the fast backend says valid, PyBullet's contact is within that margin (2 mm: two meshes).
+        for q in Q[a & ~b]:
+            assert min(c.distance for c in world.contacts(q)) > -0.00201
         assert np.mean(a == b) > 0.99
         # The mesh cube on l3 (5 x 10 x 10 cm) pushed into box "a" and pulled out of it along the slide.
         hits = [fast.why_invalid(q) for q in Q[~a]]
         assert any("l2b" in h or "l3" in h for h in hits if h)
 
 
-def test_panda_in_a_published_scene_never_misses_pybullet():
+def test_panda_in_a_published_scene_differs_from_pybullet_only_within_its_margin():
     robot = Robot.load("panda")
     scene = scenes.load(str(MBM / "box_panda" / "scene0001.yaml"))
     rng = np.random.default_rng(4)
     Q = rng.uniform(robot.lower, robot.upper, size=(1500, 7))
     with World(robot, scene) as world, FastChecker(robot, scene) as fast:
         a, b = fast.is_valid_batch(Q), world.is_valid_batch(Q)
-    assert 0.3 < b.mean() < 0.95
-    assert not np.any(a & ~b)
-    assert np.sum(~a & b) <= 3  # false alarms: grazing contacts only
+        assert 0.3 < b.mean() < 0.95
+        for q in Q[a & ~b]:  # only within PyBullet's 1 mm mesh margins (the exact hulls do not touch)
+            assert min(c.distance for c in world.contacts(q)) > -0.00201
+    assert np.sum(~a & b) <= 3  # fast alone invalid: grazing contacts only
 
 
 def test_published_problems_load_and_plan_with_paths_pybullet_accepts():
@@ -110,8 +114,11 @@ def test_kuka_iiwa_from_pybullet_data_loads_and_plans():
     Q = rng.uniform(robot.lower, robot.upper, size=(400, 7))
     with World(robot, scene) as world, FastChecker(robot, scene) as fast:
         a, b = fast.is_valid_batch(Q), world.is_valid_batch(Q)
-        assert not np.any(a & ~b)
-        start, goal = Q[a & b][:2]
+        for q in Q[a & ~b]:  # only within PyBullet's mesh margins
+            assert min(c.distance for c in world.contacts(q)) > -0.00201
+    # Planned 2 mm clear of contact, so that PyBullet, sweeping each mesh by 1 mm, accepts the path.
+    with World(robot, scene) as world, FastChecker(robot, scene, margin=0.002) as fast:
+        start, goal = Q[a & b & fast.is_valid_batch(Q)][:2]
         result = planners.plan(fast, start, goal, time_limit=2.0, seed=1)
         assert result.solved and path_accepted(world, result.path)
 

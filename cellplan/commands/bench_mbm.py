@@ -17,7 +17,6 @@ average: the times are wall-clock, so a busy machine lengthens them).
 from __future__ import annotations
 
 import os
-import sys
 import time
 
 from cellplan.common import Parser, fail, out_json_or_fail, write_json
@@ -44,11 +43,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the first problem (then +1 each)")
     parser.add_argument("--kernel-configs", type=int, default=20000,
                         help="random configurations timed in one batch for the kernel's time per check")
+    parser.add_argument("--margin", type=float, default=2.0,
+                        help="clearance (mm) the planning checker keeps (default 2: PyBullet, which re-checks, sweeps "
+                             "each mesh by 1 mm, so two mesh links may touch there 2 mm before the exact hulls do)")
     parser.add_argument("--out", default=None, help="JSON file (default out/mbm_<checker>.json)")
     args = parser.parse_args(argv)
-    out_json_or_fail(args.out, "--out")
-    if not args.time > 0 or (args.limit is not None and args.limit < 1) or args.min_states < 2:
-        fail("--time must be positive, --limit at least 1 and --min-states at least 2")
+    out = args.out or f"out/mbm_{args.checker}.json"
+    out_json_or_fail(out, "--out")
+    if not args.time > 0 or (args.limit is not None and args.limit < 1) or args.min_states < 2 or not 0 <= args.margin <= 100:
+        fail("--time must be positive, --limit at least 1, --min-states at least 2 and --margin 0..100 mm")
     params = {}
     for pair in args.param:
         if "=" not in pair:
@@ -60,7 +63,6 @@ def main(argv: list[str] | None = None) -> int:
         problems = read_folder(args.mbm, robot, limit=args.limit)
     except (MbmError, ValueError, FileNotFoundError) as exc:
         fail(str(exc))
-    out = args.out or f"out/mbm_{args.checker}.json"
     print(f"{len(problems)} problems from {args.mbm} for {robot.name} ({robot.dof} joints), planned with "
           f"{args.planner} {' '.join(args.param)} on the {args.checker} backend, {args.time:g} s each")
     load_before = os.getloadavg()
@@ -75,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     try:
         records = mbm_bench.run(problems, robot, args.checker, args.planner, args.time, args.seed, progress, params,
-                                args.min_states)
+                                args.min_states, margin=args.margin / 1000)
     except ValueError as exc:  # a planner or parameter name planners.plan refuses
         fail(str(exc))
     wall = time.perf_counter() - t0
