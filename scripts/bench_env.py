@@ -148,29 +148,35 @@ def print_step_matrix(rows: list[dict]) -> None:
     print(f"target: v1 with the PyBullet checker >= {TARGET_V1_STEPS_PER_CPU_S:,} steps per CPU second\n")
 
 
-def bench_batched(sizes: list[int], steps: int, seed: int) -> list[dict]:
+def bench_batched(sizes: list[int], steps: int, seed: int, rounds: int = 2) -> list[dict]:
     """Aggregate env steps per CPU second of the batched env for each N (random actions, autoresets
-    and their problem draws included), per id."""
+    and their problem draws included), per id; the best of ``rounds`` runs (a shared machine's load
+    only ever slows a run down)."""
     rows = []
     for env_id in BATCHED_IDS:
         for n in sizes:
-            venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
-            actions = np.random.default_rng(seed).uniform(-1, 1, (steps + 5, n) + venv.single_action_space.shape)
-            venv.reset(seed=seed)
-            for a in actions[:5]:
-                venv.step(a)
-            ends = refused = 0
-            cpu, wall = time.process_time(), time.perf_counter()
-            for a in actions[5:]:
-                _, _, terminated, truncated, info = venv.step(a)
-                ends += int(np.count_nonzero(terminated | truncated))
-                refused += int(np.count_nonzero(info["refused"]))
-            cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
-            venv.close()
-            rows.append({"env_id": env_id, "num_envs": n, "batch_steps": steps, "env_steps_per_cpu_s": n * steps / cpu,
-                         "env_steps_per_s": n * steps / wall, "episodes_ended": ends,
-                         "refused_fraction": refused / (n * steps)})
+            rows.append(max((_batched_run(env_id, n, steps, seed) for _ in range(rounds)),
+                            key=lambda row: row["env_steps_per_cpu_s"]))
     return rows
+
+
+def _batched_run(env_id: str, n: int, steps: int, seed: int) -> dict:
+    """One timed run of the batched env: N sub-envs, ``steps`` batch steps of random actions."""
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+    actions = np.random.default_rng(seed).uniform(-1, 1, (steps + 5, n) + venv.single_action_space.shape)
+    venv.reset(seed=seed)
+    for a in actions[:5]:
+        venv.step(a)
+    ends = refused = 0
+    cpu, wall = time.process_time(), time.perf_counter()
+    for a in actions[5:]:
+        _, _, terminated, truncated, info = venv.step(a)
+        ends += int(np.count_nonzero(terminated | truncated))
+        refused += int(np.count_nonzero(info["refused"]))
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    venv.close()
+    return {"env_id": env_id, "num_envs": n, "batch_steps": steps, "env_steps_per_cpu_s": n * steps / cpu,
+            "env_steps_per_s": n * steps / wall, "episodes_ended": ends, "refused_fraction": refused / (n * steps)}
 
 
 def print_batched(rows: list[dict]) -> None:

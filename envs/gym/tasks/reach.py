@@ -239,14 +239,22 @@ class ReachTask:
         goals = np.concatenate(candidates)
         valid = world.is_valid_batch(goals)
         distance = self._distances(start, goals)
+        # Each problem's first valid candidate at a fitting distance, its probes checked in one batch too.
+        first = [next((j for j in range(i * k, (i + 1) * k) if valid[j] and self._fits_at(distance[j], start, goals[j])),
+                      None) for i in range(len(rngs))]
+        probes = [self._probe_points(start, goals[j]) if j is not None else np.zeros((0, len(start))) for j in first]
+        probe_ok = np.split(world.is_valid_batch(np.concatenate(probes)), np.cumsum([len(p) for p in probes])[:-1])
         out = []
         for i, rng in enumerate(rngs):
-            chosen = None
-            for j in range(i * k, (i + 1) * k):
-                if valid[j] and self._fits_at(distance[j], start, goals[j]) and not self._probe(world, start, goals[j]) \
-                        and world.motion_valid(start, goals[j], self.blocked_resolution):
-                    chosen = j
-                    break
+            chosen, j = None, first[i]
+            if j is not None and probe_ok[i].all() and world.motion_valid(start, goals[j], self.blocked_resolution):
+                chosen = j
+            elif j is not None:  # that one is blocked: go on one by one, as draw does
+                for j in range(j + 1, (i + 1) * k):
+                    if valid[j] and self._fits_at(distance[j], start, goals[j]) and not self._probe(world, start, goals[j]) \
+                            and world.motion_valid(start, goals[j], self.blocked_resolution):
+                        chosen = j
+                        break
             if chosen is None:  # none of the first k: draw as draw does, from where it starts
                 rng.bit_generator.state = states[i][0]
                 out.append(self.draw(world, rng))
@@ -349,12 +357,13 @@ class ReachTask:
     def _probe(self, world: CollisionChecker, q0: np.ndarray, q1: np.ndarray) -> bool:
         """Whether one of at most ``_PROBES`` interior configurations of the segment, about
         ``_COARSE_RESOLUTION`` rad apart, is invalid (then the segment is blocked)."""
+        return any(not world.is_valid(q) for q in self._probe_points(q0, q1))
+
+    def _probe_points(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+        """The interior configurations ``_probe`` checks, in its order: (at most ``_PROBES``, n) rad."""
         steps = min(_PROBES + 1, max(2, int(math.ceil(float(np.max(np.abs(q1 - q0))) / _COARSE_RESOLUTION))))
         delta = (q1 - q0) / steps
-        for t in bisection_order(steps)[2:]:
-            if not world.is_valid(q0 + delta * t):
-                return True
-        return False
+        return np.array([q0 + delta * t for t in bisection_order(steps)[2:]]).reshape(-1, len(q0))
 
     def _draw_witness(self, world: CollisionChecker, rng: np.random.Generator) -> tuple[np.ndarray | None, int]:
         """An invalid random configuration whose wrist centre or flange lies in a scene object's
