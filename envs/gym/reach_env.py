@@ -224,7 +224,9 @@ class ArmReachEnv(ArmGoalEnv):
     backend)``, default ``backend="bullet"``, an ``envs.World``): planners and the env share it, and the
     env uses nothing of it but the ``CollisionChecker`` protocol (dynamic mode also needs the backend's
     motors: ``World.start_motors`` / ``drive``). Each env owns its own checker (a PyBullet client), so
-    vectorised envs need one env per worker. The pictures of ``rgb_array`` come from a PyBullet world the
+    vectorised envs need one env per worker, or the batched env (``envs.gym.vector_env``,
+    ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``: N kinematic envs in one
+    compiled batch on the fast backend). The pictures of ``rgb_array`` come from a PyBullet world the
     renderer (``envs.gym.render.EnvRenderer``) builds for them on first use.
 
     ## Version history
