@@ -48,6 +48,8 @@ _BATCH_CANDIDATES = 16
 #: ... and recomputes a candidate's start-goal distance one by one when the batch's lies this close (m
 #: or rad) to a bound of ``_distance_fits`` (the batched norm may round differently in the last bit).
 _EDGE = 1e-9
+#: PCG64's period: advancing a generator by ``_PERIOD - m`` draws takes it back ``m`` draws (one per double).
+_PERIOD = 2**128
 
 
 class ReachTask:
@@ -224,43 +226,44 @@ class ReachTask:
         """``[self.draw(world, rng) for rng in rngs]``: the same problems, and each generator left in the
         same state. With a fixed start (``start="home"``) and free segments only (``blocked_fraction =
         0``: v1's presets), the goal candidates of all problems are drawn ahead (``_BATCH_CANDIDATES``
-        each) and checked in one compiled batch, then each generator is rewound to what ``draw``
-        consumes; the batch checks more configurations than ``draw`` would (``world.checks``)."""
-        if self.start_mode != "home" or self.blocked_fraction != 0.0 or not rngs:
+        each) and checked in one compiled batch, then each generator (a PCG64, as Gymnasium's and numpy's
+        default ones are) is taken back to what ``draw`` consumes; the batch checks more configurations
+        than ``draw`` would (``world.checks``)."""
+        if self.start_mode != "home" or self.blocked_fraction != 0.0 or not rngs or \
+                not all(isinstance(rng.bit_generator, np.random.PCG64) for rng in rngs):
             return [self.draw(world, rng) for rng in rngs]
         start = self._given(world, "start", self.robot.home.astype(float))
-        k = min(_BATCH_CANDIDATES, self.max_tries)
-        states, candidates = [], []
+        k, n = min(_BATCH_CANDIDATES, self.max_tries), self.robot.dof
+        candidates = []
         for rng in rngs:
-            before = rng.bit_generator.state
             rng.random()  # draw's want_blocked (never true here)
-            states.append((before, rng.bit_generator.state))
             candidates.append(self._draw_goals(rng, start, k))
         goals = np.concatenate(candidates)
-        valid = world.is_valid_batch(goals)
-        distance = self._distances(start, goals)
+        good = (world.is_valid_batch(goals) & self._fitting(start, goals)).reshape(len(rngs), k)
         # Each problem's first valid candidate at a fitting distance, its probes checked in one batch too.
-        first = [next((j for j in range(i * k, (i + 1) * k) if valid[j] and self._fits_at(distance[j], start, goals[j])),
-                      None) for i in range(len(rngs))]
-        probes = [self._probe_points(start, goals[j]) if j is not None else np.zeros((0, len(start))) for j in first]
-        probe_ok = np.split(world.is_valid_batch(np.concatenate(probes)), np.cumsum([len(p) for p in probes])[:-1])
+        found = good.any(axis=1)
+        first = np.where(found, np.argmax(good, axis=1) + k * np.arange(len(rngs)), -1)
+        probed_free = np.ones(len(rngs), bool)
+        probed_free[found] = self._probes_free(world, start, goals[first[found]])
+        good = good.reshape(-1)
         out = []
         for i, rng in enumerate(rngs):
-            chosen, j = None, first[i]
-            if j is not None and probe_ok[i].all() and world.motion_valid(start, goals[j], self.blocked_resolution):
+            chosen, j = None, int(first[i])
+            if j >= 0 and probed_free[i] and world.motion_valid(start, goals[j], self.blocked_resolution):
                 chosen = j
-            elif j is not None:  # that one is blocked: go on one by one, as draw does
+            elif j >= 0:  # that one is blocked: go on one by one, as draw does
                 for j in range(j + 1, (i + 1) * k):
-                    if valid[j] and self._fits_at(distance[j], start, goals[j]) and not self._probe(world, start, goals[j]) \
+                    if good[j] and not self._probe(world, start, goals[j]) \
                             and world.motion_valid(start, goals[j], self.blocked_resolution):
                         chosen = j
                         break
-            if chosen is None:  # none of the first k: draw as draw does, from where it starts
-                rng.bit_generator.state = states[i][0]
+            if chosen is None:  # none of the first k: back to where draw starts, and draw
+                rng.bit_generator.advance(_PERIOD - (k * n + 1))
                 out.append(self.draw(world, rng))
                 continue
-            rng.bit_generator.state = states[i][1]
-            self._draw_goals(rng, start, chosen - i * k + 1)  # consume what draw would have drawn
+            unused = (i + 1) * k - chosen - 1  # candidates draw would not have drawn
+            if unused:
+                rng.bit_generator.advance(_PERIOD - unused * n)
             out.append(Problem(start.copy(), goals[chosen].copy(), False, ""))
         return out
 
@@ -280,13 +283,33 @@ class ReachTask:
         kernels.flange_positions(np.vstack([q0[None], goals]), self._dh, x)
         return np.linalg.norm(x[1:] - x[0], axis=1)
 
-    def _fits_at(self, batched: float, q0: np.ndarray, q1: np.ndarray) -> bool:
-        """``_distance_fits`` of the pair, trusting the batched distance unless it lies within ``_EDGE`` of
-        a bound (then the pair's own ``_problem_distance`` decides, as in ``draw``)."""
-        bounds = (self.min_goal_distance,) + (() if self.goal_radius is None else (self.goal_radius,))
-        if min(abs(batched - b) for b in bounds) < _EDGE:
-            return self._distance_fits(self._problem_distance(q0, q1))
-        return self._distance_fits(float(batched))
+    def _fitting(self, q0: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """``_distance_fits(_problem_distance(q0, g))`` for each row g of ``goals`` (m, n), (m,) bool:
+        batched, and pair by pair where the batched distance lies within ``_EDGE`` of a bound (there the
+        pair's own ``_problem_distance`` decides, as in ``draw``)."""
+        distance = self._distances(q0, goals)
+        fits = distance >= self.min_goal_distance
+        near = np.abs(distance - self.min_goal_distance) < _EDGE
+        if self.goal_radius is not None:
+            fits &= distance <= self.goal_radius
+            near |= np.abs(distance - self.goal_radius) < _EDGE
+        for j in np.flatnonzero(near):
+            fits[j] = self._distance_fits(self._problem_distance(q0, goals[j]))
+        return fits
+
+    def _probes_free(self, world: CollisionChecker, q0: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """``not _probe(world, q0, g)`` for each row g of ``goals`` (m, n), (m,) bool: the same probe
+        configurations, all checked in one batch."""
+        steps = np.minimum(_PROBES + 1, np.maximum(2, np.ceil(np.max(np.abs(goals - q0), axis=1) / _COARSE_RESOLUTION)))
+        free = np.ones(len(goals), bool)
+        for count in np.unique(steps).astype(int):
+            rows = np.flatnonzero(steps == count)
+            delta = (goals[rows] - q0) / count
+            order = bisection_order(count)[2:]
+            points = np.stack([q0 + delta * t for t in order], axis=1)  # (rows, probes, n)
+            ok = world.is_valid_batch(points.reshape(-1, len(q0))).reshape(len(rows), len(order))
+            free[rows] = ok.all(axis=1)
+        return free
 
     def _search(self, world: CollisionChecker, rng: np.random.Generator, start, goal, want_blocked: bool):
         """Rejection sampling (and, for wanted blocked segments, building across a witness): a
@@ -357,13 +380,12 @@ class ReachTask:
     def _probe(self, world: CollisionChecker, q0: np.ndarray, q1: np.ndarray) -> bool:
         """Whether one of at most ``_PROBES`` interior configurations of the segment, about
         ``_COARSE_RESOLUTION`` rad apart, is invalid (then the segment is blocked)."""
-        return any(not world.is_valid(q) for q in self._probe_points(q0, q1))
-
-    def _probe_points(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        """The interior configurations ``_probe`` checks, in its order: (at most ``_PROBES``, n) rad."""
         steps = min(_PROBES + 1, max(2, int(math.ceil(float(np.max(np.abs(q1 - q0))) / _COARSE_RESOLUTION))))
         delta = (q1 - q0) / steps
-        return np.array([q0 + delta * t for t in bisection_order(steps)[2:]]).reshape(-1, len(q0))
+        for t in bisection_order(steps)[2:]:
+            if not world.is_valid(q0 + delta * t):
+                return True
+        return False
 
     def _draw_witness(self, world: CollisionChecker, rng: np.random.Generator) -> tuple[np.ndarray | None, int]:
         """An invalid random configuration whose wrist centre or flange lies in a scene object's
