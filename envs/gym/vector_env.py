@@ -36,7 +36,6 @@ from gymnasium.vector.utils import batch_space
 
 from envs.gym.actions import CartesianAction
 from envs.gym.arguments import integer
-from envs.gym.cells import FixedCell
 from envs.gym.reach_env import reach_parts
 from envs.robot import kernels
 
@@ -72,8 +71,6 @@ class ArmReachVectorEnv(VectorEnv):
             raise ValueError(f"backend={options['backend']!r}: the batched env runs on the compiled backend ('fast')")
         parts = reach_parts(bool(flat), **options)
         self.world, self.task, self.encoder, self.actions = parts["checker"], parts["task"], parts["encoder"], parts["actions"]
-        if not isinstance(parts["cells"], FixedCell):  # pragma: no cover (scene="random" is refused above)
-            raise ValueError("the batched env needs a fixed scene")
         self.limits, self.on_collision = parts["limits"], parts["on_collision"]
         self.terminate_on_success = bool(parts["terminate_on_success"])
         self.robot = self.world.robot
@@ -141,11 +138,10 @@ class ArmReachVectorEnv(VectorEnv):
         within = np.ones(N, bool)
         clipped = np.zeros(N, np.int64)
         resetting = self._needs_reset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros(N, bool)
-        moving = ~resetting
         if resetting.any():
             checks += self._reset_envs(resetting)
         previous = self._achieved.copy()  # after the resets: a reset sub-env's is its new start's
-        idx = np.flatnonzero(moving)
+        idx = np.flatnonzero(~resetting)
         if idx.size:
             q = self.configurations[idx]
             targets = self._targets(q, a[idx])
