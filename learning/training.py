@@ -135,6 +135,8 @@ def default_hyperparameters(settings: TrainSettings) -> dict:
     else:
         out = {"learning_rate": 1e-3, "batch_size": 256, "gamma": 0.95, "tau": 0.05, "buffer_size": 1_000_000,
                "learning_starts": min(1000, max(1, settings.steps // 10)), "net_arch": [64, 64]}
+        if settings.vec == "batched":  # one gradient step per transition, as with one env (SB3 counts vector steps)
+            out["gradient_steps"] = -1
     if settings.net is not None:
         out["net_arch"] = list(settings.net)
     return {**out, **settings.hyperparameters}

@@ -222,3 +222,15 @@ def test_the_curriculum_grows_the_goal_radius_when_success_reaches_the_threshold
     radii = [float(line.split(",")[7]) for line in (tmp_path / "evaluations.csv").read_text().splitlines()[1:]]
     assert radii == [0.12, 0.2, 0.3]  # each evaluation passed the (zero) threshold: the next stage
     assert config["settings"]["curriculum"] == [0.12, 0.2, 0.3]
+
+
+def test_the_batched_env_gets_one_gradient_step_per_transition_and_short_ppo_rollouts():
+    from learning.training import TrainSettings, default_hyperparameters
+
+    sac = default_hyperparameters(TrainSettings(algo="sac", steps=4000, her=True, n_envs=4, vec="batched"))
+    assert sac["gradient_steps"] == -1
+    assert "gradient_steps" not in default_hyperparameters(TrainSettings(algo="sac", steps=4000, her=True, n_envs=4))
+    ppo = default_hyperparameters(TrainSettings(algo="ppo", steps=8192, n_envs=64, vec="batched"))
+    assert (ppo["n_steps"], ppo["batch_size"]) == (128, 1024)
+    with pytest.raises(ValueError, match="unknown vec 'gpu'; one of dummy, subproc, batched"):
+        TrainSettings(algo="sac", steps=10, vec="gpu").checked()
