@@ -1,6 +1,11 @@
-"""Shared fixtures: the default robot, and worlds that are closed after each test."""
+"""Shared fixtures: the default robot, worlds that are closed after each test, and the trained policies
+that several test files use (each trained once per session by scripts/train_policy.py, as a user would)."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,3 +39,42 @@ def make_world(robot):
 def rng() -> np.random.Generator:
     """A seeded generator, so failures reproduce."""
     return np.random.default_rng(12345)
+
+
+TRAIN_POLICY = Path(__file__).resolve().parents[1] / "scripts" / "train_policy.py"
+
+
+def train_policy(out: Path, *args: str) -> Path:
+    """Run scripts/train_policy.py into ``out``; the folder, after asserting it succeeded."""
+    run = subprocess.run([sys.executable, str(TRAIN_POLICY), *args, "--out", str(out), "--no-progress"],
+                         capture_output=True, text=True, timeout=900, cwd=out.parent)
+    assert run.returncode == 0, run.stderr
+    assert "wrote" in run.stdout
+    return out
+
+
+#: The reach policy's training: SAC + HER on the learnable preset (position goals 10-15 cm away), long
+#: enough to learn it (test_env_training checks it beats a random policy), evaluated at 2000 and 4000
+#: steps on 40 episodes each. ``goal_radius`` is the id's default, given to show it is recorded.
+REACH_STEPS, REACH_EVAL_EVERY, REACH_EVAL_EPISODES = 4000, 2000, 40
+
+
+@pytest.fixture(scope="session")
+def reach_policy(tmp_path_factory) -> Path:
+    """The training folder of one SAC + HER run on cellplan/IRB140Reach-v1 (seed 0), shared by the tests
+    of training, evaluation and position-goal policy seeding."""
+    return train_policy(tmp_path_factory.mktemp("reach") / "sac", "--algo", "sac", "--her", "--env-id",
+                        "cellplan/IRB140Reach-v1", "--env-kw", "goal_radius=0.15", "--steps", str(REACH_STEPS),
+                        "--eval-every", str(REACH_EVAL_EVERY), "--eval-episodes", str(REACH_EVAL_EPISODES))
+
+
+#: The pillars policy's training: a tiny PPO run (512 steps, one update) in random pillars cells.
+PILLARS_PPO_ARGS = ("--algo", "ppo", "--scene", "random", "--family", "pillars", "--steps", "512",
+                    "--net", "32,32", "--max-episode-steps", "40", "--eval-episodes", "3")
+
+
+@pytest.fixture(scope="session")
+def pillars_policy(tmp_path_factory) -> Path:
+    """The training folder of one tiny PPO run on cellplan/IRB140ReachFlat-v0 in random pillars cells
+    (joint goals, flat observations, 40-step episodes), shared by the training and policy-seeding tests."""
+    return train_policy(tmp_path_factory.mktemp("pillars") / "ppo", *PILLARS_PPO_ARGS)

@@ -1,5 +1,8 @@
 """Training on the env: the README examples run as written, a tiny PPO run completes, and
-scripts/train_policy.py trains, saves and refuses bad arguments with one sentence."""
+scripts/train_policy.py trains, saves and refuses bad arguments with one sentence.
+
+The trained folders of conftest's ``reach_policy`` (SAC + HER on v1, 4000 steps) and ``pillars_policy``
+(a tiny PPO run) are trained once per session and shared with test_learning and test_policy_seeding."""
 
 from __future__ import annotations
 
@@ -11,8 +14,10 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest import PILLARS_PPO_ARGS, REACH_EVAL_EPISODES, REACH_EVAL_EVERY, REACH_STEPS, train_policy
 
 ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 TRAIN = ROOT / "scripts" / "train_policy.py"
 
 #: The README's ten-line RL loop (tests run exactly this text).
@@ -54,6 +59,12 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+def test_the_readme_examples_here_are_the_readmes():
+    # test_readme runs the README's SB3 example with fewer steps; this file runs it as written
+    text = README.read_text()
+    assert README_LOOP.strip() in text and README_SB3.strip() in text
 
 
 def test_readme_loop_runs_as_written(tmp_path, monkeypatch):
@@ -103,19 +114,21 @@ def test_train_policy_refuses_bad_arguments_with_one_sentence(tmp_path, args, me
 
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "sac-her"])
-def test_train_policy_trains_and_saves_a_model(tmp_path, algo):
-    out = tmp_path / algo
-    args = ["--algo", "ppo"] if algo == "ppo" else ["--algo", "sac", "--her"]
-    steps = "512" if algo == "ppo" else "150"
-    result = _train(*args, "--scene", "random", "--family", "pillars", "--steps", steps, "--out", str(out),
-                    "--net", "32,32", "--max-episode-steps", "40", "--eval-episodes", "3", "--no-progress", cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
-    assert "wrote" in result.stdout
+def test_train_policy_trains_and_saves_a_model(tmp_path, algo, request):
+    if algo == "ppo":  # conftest's shared run: --scene random --family pillars --steps 512 --net 32,32 ...
+        out, steps = request.getfixturevalue("pillars_policy"), 512
+        assert PILLARS_PPO_ARGS[PILLARS_PPO_ARGS.index("--steps") + 1] == str(steps)
+    else:
+        steps = 150
+        out = train_policy(tmp_path / algo, "--algo", "sac", "--her", "--scene", "random", "--family", "pillars",
+                           "--steps", str(steps), "--net", "32,32", "--max-episode-steps", "40", "--eval-episodes", "3")
     with zipfile.ZipFile(out / "model.zip") as zf:
         assert "policy.pth" in zf.namelist()
     config = json.loads((out / "config.json").read_text())
-    assert config["result"]["steps"] >= int(steps)
+    assert config["result"]["steps"] >= steps
     assert config["env_id"] == ("cellplan/IRB140Reach-v0" if algo == "sac-her" else "cellplan/IRB140ReachFlat-v0")
+    assert config["env_kwargs"]["scene"] == "random" and config["env_kwargs"]["family"] == "pillars"
+    assert config["max_episode_steps"] == 40 and config["hyperparameters"]["net_arch"] == [32, 32]
     assert (out / "progress.csv").is_file()
     from stable_baselines3 import PPO, SAC
 
@@ -144,20 +157,19 @@ def _run(script, *args, cwd):
 
 
 @pytest.mark.slow
-def test_training_evaluates_keeps_the_best_model_and_evaluate_policy_writes_the_json(tmp_path):
-    out = tmp_path / "sac"
-    result = _run(TRAIN, "--algo", "sac", "--her", "--env-id", "cellplan/IRB140Reach-v1", "--env-kw", "goal_radius=0.2",
-                  "--steps", "400", "--eval-every", "200", "--eval-episodes", "4", "--net", "16,16", "--out", out,
-                  "--no-progress", cwd=tmp_path)
-    assert result.returncode == 0, result.stderr
+def test_training_evaluates_keeps_the_best_model_and_evaluate_policy_writes_the_json(reach_policy, tmp_path):
+    out = reach_policy  # --steps 4000 --eval-every 2000 --eval-episodes 40 --env-kw goal_radius=0.15
     for name in ("model.zip", "best_model.zip", "config.json", "evaluations.csv", "learning_curve.png", "progress.csv"):
         assert (out / name).is_file(), name
     config = json.loads((out / "config.json").read_text())
     assert config["schema"] == 2 and config["algo"] == "SAC" and config["her"] is True
-    assert config["env_kwargs"]["goal_radius"] == 0.2 and config["env_kwargs"]["action"] == "cartesian"
+    assert config["user_env_kwargs"] == {"goal_radius": 0.15}
+    assert config["env_kwargs"]["goal_radius"] == 0.15 and config["env_kwargs"]["action"] == "cartesian"
     assert config["max_episode_steps"] == 50
+    assert config["settings"]["eval_every"] == REACH_EVAL_EVERY and config["settings"]["steps"] == REACH_STEPS
     rows = (out / "evaluations.csv").read_text().splitlines()
-    assert rows[0].startswith("steps,success,refused,mean_return") and [r.split(",")[0] for r in rows[1:]] == ["200", "400"]
+    assert rows[0].startswith("steps,success,refused,mean_return") and [r.split(",")[0] for r in rows[1:]] == ["2000", "4000"]
+    assert [int(r.split(",")[6]) for r in rows[1:]] == [REACH_EVAL_EPISODES] * 2  # the episodes column
     assert "eval/success" in (out / "progress.csv").read_text().splitlines()[0]
     report = tmp_path / "eval.json"
     result = _run(EVALUATE, "--model", out, "--episodes", "5", "--seed", "7", "--json", report, cwd=tmp_path)
@@ -176,20 +188,19 @@ def test_training_evaluates_keeps_the_best_model_and_evaluate_policy_writes_the_
 
 
 @pytest.mark.slow
-def test_a_short_training_beats_a_random_policy_on_the_easiest_preset(tmp_path, one_torch_thread):
+def test_a_short_training_beats_a_random_policy_on_the_easiest_preset(reach_policy):
     # A regression in the task design (or the training defaults) that makes v1 unlearnable fails here.
     import gymnasium as gym
 
     from learning.evaluation import EVAL_SEED, evaluate, random_predictor
-    from learning.training import TrainSettings, train
 
-    episodes = 40
-    config = train(TrainSettings(algo="sac", her=True, env_id="cellplan/IRB140Reach-v1", steps=4000, eval_every=4000,
-                                 eval_episodes=episodes, seed=0), tmp_path)
-    learned = config["result"]["final_evaluation"]["success"]
+    config = json.loads((reach_policy / "config.json").read_text())
+    final = config["result"]["final_evaluation"]
+    assert config["settings"]["seed"] == 0 and final["steps"] == REACH_STEPS and final["episodes"] == REACH_EVAL_EPISODES
+    learned = final["success"]
     env = gym.make("cellplan/IRB140Reach-v1")
     try:
-        baseline = evaluate(random_predictor(env.action_space, 0), env, episodes, EVAL_SEED).success
+        baseline = evaluate(random_predictor(env.action_space, 0), env, REACH_EVAL_EPISODES, EVAL_SEED).success
     finally:
         env.close()
     assert baseline < 0.4  # goals 10-15 cm away, 5 cm tolerance: a random walk reaches some
@@ -200,7 +211,7 @@ def test_a_short_training_beats_a_random_policy_on_the_easiest_preset(tmp_path, 
 def test_the_curriculum_grows_the_goal_radius_when_success_reaches_the_threshold(tmp_path, one_torch_thread):
     from learning.training import TrainSettings, train
 
-    config = train(TrainSettings(algo="sac", her=True, env_id="cellplan/IRB140Reach-v1", steps=600, eval_every=200,
+    config = train(TrainSettings(algo="sac", her=True, env_id="cellplan/IRB140Reach-v1", steps=300, eval_every=100,
                                  eval_episodes=2, net=(16, 16), curriculum=(0.12, 0.2, 0.3), curriculum_threshold=0.0),
                    tmp_path)
     radii = [float(line.split(",")[7]) for line in (tmp_path / "evaluations.csv").read_text().splitlines()[1:]]

@@ -261,15 +261,9 @@ def test_plan_script_takes_a_sampler_and_refuses_a_corrupt_one(trained, tmp_path
 
 
 @pytest.fixture(scope="module")
-def tiny_policy(tmp_path_factory):
-    out = tmp_path_factory.mktemp("policy")
-    run = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "train_policy.py"), "--algo", "ppo", "--scene", "random",
-         "--family", "pillars", "--steps", "512", "--out", str(out), "--no-progress"],
-        capture_output=True, text=True, timeout=600,
-    )
-    assert run.returncode == 0, run.stderr
-    return out / "model.zip"
+def tiny_policy(pillars_policy):
+    """conftest's tiny PPO model (random pillars cells, joint goals, 40-step episodes)."""
+    return pillars_policy / "model.zip"
 
 
 @pytest.mark.slow
@@ -279,7 +273,7 @@ def test_policy_rollout_seeds_the_planner(tiny_policy, robot):
     from planners import plan
 
     policy = Policy(tiny_policy, robot)
-    assert policy.flat and policy.max_steps == 200 and policy.goal_kind == "joint"
+    assert policy.flat and policy.max_steps == 40 and policy.goal_kind == "joint"
     with World(robot) as world:
         problem = held_out_problems("pillars", 1, 3, world)[0]
         world.set_scene(problem.scene())

@@ -23,17 +23,9 @@ def robot():
 
 
 @pytest.fixture(scope="module")
-def position_policy(tmp_path_factory):
-    """A tiny SAC + HER model of the v1 reach id (position goals, Cartesian action)."""
-    out = tmp_path_factory.mktemp("v1policy")
-    run = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "train_policy.py"), "--algo", "sac", "--her", "--env-id",
-         "cellplan/IRB140Reach-v1", "--steps", "150", "--net", "32,32", "--max-episode-steps", "40",
-         "--eval-episodes", "2", "--out", str(out), "--no-progress"],
-        capture_output=True, text=True, timeout=600,
-    )
-    assert run.returncode == 0, run.stderr
-    return out / "model.zip"
+def position_policy(reach_policy):
+    """conftest's SAC + HER model of the v1 reach id (position goals, Cartesian action, 50-step episodes)."""
+    return reach_policy / "model.zip"
 
 
 @pytest.fixture(scope="module")
@@ -50,12 +42,12 @@ def test_a_position_goal_rollout_heads_for_the_goals_flange_and_joins_only_valid
     from learning.policy import Policy
 
     policy = Policy(position_policy, robot)
-    assert policy.goal_kind == "position" and policy.max_steps == 40 and not policy.flat
+    assert policy.goal_kind == "position" and policy.max_steps == 50 and not policy.flat
     with World(robot) as world:
         for problem in shelf_problems:
             world.set_scene(problem.scene())
             rollout = policy.rollout(world.scene, problem.start, problem.goal)
-            assert rollout.goal_kind == "position" and 2 <= len(rollout.states) <= 41
+            assert rollout.goal_kind == "position" and 2 <= len(rollout.states) <= 51
             np.testing.assert_allclose(rollout.states[0], problem.start)
             assert all(world.is_valid(q) for q in rollout.states)
             # reached is the flange tolerance (5 cm) about the goal configuration's flange position

@@ -8,6 +8,12 @@ one defined), bash blocks run line by line (continuations joined) with ``bash -e
 loaded as the scene file it describes (with the airbox ``.RAW`` file as its ``environment.raw``).
 Untagged blocks are program output, not code.
 
+The commands that train, benchmark or compare run at the smallest sizes that still exercise them
+(``QUICK_SIZES``: the README's own flags, smaller, and a few evaluation flags added), unless
+``CELLPLAN_README_QUICK=0`` asks for every block exactly as written (about four times as long). Every
+rewrite must match the README exactly once, so a changed command fails here rather than running at
+full size unnoticed.
+
 Lines not run, each for its reason: ``make test`` (it is this suite), ``--gui`` without a display
 (and ``xvfb-run`` where it is not installed). A viewer that serves until Ctrl-C is started, must print
 its URL, and is then stopped with SIGINT, as a user would.
@@ -29,6 +35,34 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 BLOCK = re.compile(r"^```(\w*)\n(.*?)^```", re.S | re.M)
+
+
+#: (as the README writes it, as the quick run runs it): the smallest sizes that still test each command.
+QUICK_SIZES = [
+    # 10 runs of 5 planners -> 2 runs: the log, database, JSON and plot are written the same way
+    ("--runs 10 --time 5 --out out/bench/thesis", "--runs 2 --time 5 --out out/bench/thesis"),
+    # SAC + HER: past learning_starts, two evaluations (best_model.zip, evaluations.csv), 2 episodes each
+    ("--steps 4000 --eval-every 1000 --out models/reach",
+     "--steps 300 --eval-every 150 --eval-episodes 2 --out models/reach"),
+    ("--model models/reach --episodes 100", "--model models/reach --episodes 5"),
+    # one held-out problem instead of three, every method still run on it
+    ("--policy models/reach/best_model.zip --problems 3 --time 2", "--policy models/reach/best_model.zip --problems 1 --time 2"),
+    ("--family shelf --problems 3 --seed 1 --json out/rollout_control.json",
+     "--family shelf --problems 1 --seed 1 --json out/rollout_control.json"),
+    # PPO: one rollout of 256 steps and one update; the final evaluation on 2 episodes
+    ("--family shelf --steps 2048 --out models/policy", "--family shelf --steps 256 --eval-episodes 2 --out models/policy"),
+    # the SB3 example: one rollout (n_steps=512) and one update instead of four
+    ("model.learn(total_timesteps=2_048)", "model.learn(total_timesteps=512)"),
+]
+
+
+def quick(text: str) -> str:
+    """``text`` with the quick sizes, unless CELLPLAN_README_QUICK=0."""
+    if os.environ.get("CELLPLAN_README_QUICK", "1") == "0":
+        return text
+    for written, run in QUICK_SIZES:
+        text = text.replace(written, run)
+    return text
 
 
 def blocks() -> list[tuple[int, str, str]]:
@@ -125,7 +159,7 @@ def test_every_code_block_of_the_readme_runs_as_written(scratch, monkeypatch):
         started = time.perf_counter()
         if lang == "python":
             try:
-                exec(compile(text, f"README.md, block at line {line}", "exec"), namespace)
+                exec(compile(quick(text), f"README.md, block at line {line}", "exec"), namespace)
             except Exception as exc:  # say which block, then fail
                 raise AssertionError(f"README.md, python block at line {line}: {type(exc).__name__}: {exc}") from exc
         elif lang == "toml":
@@ -136,7 +170,9 @@ def test_every_code_block_of_the_readme_runs_as_written(scratch, monkeypatch):
                 if reason is not None:
                     skipped.append((line, command, reason))
                     continue
-                run_command(command, scratch)
+                command_started = time.perf_counter()
+                run_command(quick(command), scratch)
+                print(f"  {time.perf_counter() - command_started:6.1f} s  {command[:100]}")
         print(f"README.md block at line {line} ({lang or 'output'}): {time.perf_counter() - started:.1f} s")
     world = namespace.get("world")
     if world is not None:
@@ -147,6 +183,15 @@ def test_every_code_block_of_the_readme_runs_as_written(scratch, monkeypatch):
                  "out/compare_shelf.json", "out/compare_reachin.json", "run.viser", "run.html"):
         assert (scratch / name).is_file(), name
     assert [c.split()[:2] for _, c, _ in skipped if c.startswith("make")] == [["make", "test"]]
+
+
+def test_every_quick_size_rewrites_one_readme_command(monkeypatch):
+    monkeypatch.setenv("CELLPLAN_README_QUICK", "1")
+    text = README.read_text()
+    for written, run in QUICK_SIZES:
+        assert text.count(written) == 1, f"QUICK_SIZES: {written!r} is not in README.md exactly once"
+        assert run != written
+    assert quick("--runs 10 --time 5 --out out/bench/thesis") == "--runs 2 --time 5 --out out/bench/thesis"
 
 
 def test_the_readme_blocks_are_found_and_split():
