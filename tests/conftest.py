@@ -3,15 +3,22 @@ that several test files use (each trained once per session by scripts/train_poli
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
-import pytest
+# One OpenMP/BLAS thread per process (torch's, OpenBLAS's), set before anything imports torch; the
+# scripts the tests start inherit it. On a busy two-core machine two torch threads spin: a tiny PPO
+# update costs 5x the CPU of one thread. Numba's kernels keep their own thread count
+# (NUMBA_NUM_THREADS). Set OMP_NUM_THREADS to override.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import scenes
-from envs import Robot, World
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import scenes  # noqa: E402
+from envs import Robot, World  # noqa: E402
 
 
 @pytest.fixture(scope="session")
