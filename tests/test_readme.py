@@ -21,6 +21,7 @@ its URL, and is then stopped with SIGINT, as a user would.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -49,6 +50,9 @@ QUICK_SIZES = [
     ("--policy models/reach/best_model.zip --problems 3 --time 2", "--policy models/reach/best_model.zip --problems 1 --time 2"),
     ("--family shelf --problems 3 --seed 1 --json out/rollout_control.json",
      "--family shelf --problems 1 --seed 1 --json out/rollout_control.json"),
+    ("--problems 2 --seed 1 --time 1 --json out/compare_shelf.json", "--problems 1 --seed 1 --time 1 --json out/compare_shelf.json"),
+    ("--problems 2 --seed 1 --time 1 --json out/compare_reachin.json",
+     "--problems 1 --seed 1 --time 1 --json out/compare_reachin.json"),
     # PPO: one rollout of 256 steps and one update; the final evaluation on 2 episodes
     ("--family shelf --steps 2048 --out models/policy", "--family shelf --steps 256 --eval-episodes 2 --out models/policy"),
     # the SB3 example: one rollout (n_steps=512) and one update instead of four
@@ -183,6 +187,12 @@ def test_every_code_block_of_the_readme_runs_as_written(scratch, monkeypatch):
                  "out/compare_shelf.json", "out/compare_reachin.json", "run.viser", "run.html"):
         assert (scratch / name).is_file(), name
     assert [c.split()[:2] for _, c, _ in skipped if c.startswith("make")] == [["make", "test"]]
+    # the training and its evaluation ran at the sizes asked for (quick or as written)
+    as_written = os.environ.get("CELLPLAN_README_QUICK", "1") == "0"
+    rows = (scratch / "models/reach/evaluations.csv").read_text().splitlines()[1:]
+    assert [r.split(",")[0] for r in rows] == (["1000", "2000", "3000", "4000"] if as_written else ["150", "300"])
+    report = json.loads((scratch / "out/reach_eval.json").read_text())
+    assert report["episodes"] == (100 if as_written else 5) and 0.0 <= report["success"] <= 1.0
 
 
 def test_every_quick_size_rewrites_one_readme_command(monkeypatch):
