@@ -2,7 +2,7 @@
 """Stress the retimer: seeded random planner-like paths retimed with every limit set, each result
 sampled at 1 kHz and checked against its limits; prints a table and writes JSON.
 
-    python scripts/stress_retime.py [--count 300] [--seed 0] [--jerk-every 25] [--jerk 200]
+    python scripts/stress_retime.py [--count 300] [--seed 0] [--jerk-every 25] [--jerk 200] [--workers 1]
                                     [--robot irb140] [--out out/stress_retime.json]
 
 Paths (2 to 500 states, the family and the count drawn per path): smooth (a spline through random
@@ -85,6 +85,40 @@ def explained(msg: str) -> bool:
     return "grid index" in msg or "s = " in msg
 
 
+_ROBOT, _SETS = None, None
+
+
+def _init(robot_name: str, jerk: float) -> None:
+    global _ROBOT, _SETS
+    _ROBOT = Robot.load(robot_name)
+    _SETS = limit_sets(_ROBOT, jerk)
+    home = _ROBOT.home
+    retime(np.array([home, home + 0.1, home + 0.3]), _SETS["v+a+tau"], _ROBOT.inverse_dynamics)  # load the compiled code
+
+
+def one_path(task: tuple[int, int, int]) -> list[dict]:
+    """Retime path `i` (its own seed: (seed, i)) with every limit set; one record per run."""
+    i, seed, jerk_every = task
+    robot, ID = _ROBOT, _ROBOT.inverse_dynamics
+    family, states = random_path(robot, np.random.default_rng([seed, i]))
+    out = []
+    for name, lim in _SETS.items():
+        if name == "v+a+jerk" and i % jerk_every:
+            continue
+        rec = dict(path=i, family=family, states=len(states), limits=name)
+        t0 = time.perf_counter()
+        try:
+            traj = retime(states, lim, ID if lim.torque is not None else None, batched=True)
+        except (ValueError, RuntimeError) as exc:
+            rec.update(error=str(exc), explained=explained(str(exc)))
+            out.append(rec)
+            continue
+        rec.update(ms=1e3 * (time.perf_counter() - t0), grid=len(traj.s), duration=traj.duration,
+                   worst=worst(traj.sample(1e-3, with_torque=False), lim, ID), note=traj.grid_note)
+        out.append(rec)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--count", type=int, default=300, help="random paths (the README's run: 10000)")
@@ -92,52 +126,39 @@ def main() -> int:
     ap.add_argument("--jerk-every", type=int, default=25, help="the jerk limit set on every k-th path only")
     ap.add_argument("--jerk", type=float, default=200.0, help="jerk limit of every joint, rad/s^3")
     ap.add_argument("--robot", default="irb140")
+    ap.add_argument("--workers", type=int, default=1, help="processes (each path has its own seed: same result)")
     ap.add_argument("--out", default="out/stress_retime.json")
     args = ap.parse_args()
-    if args.count < 1 or args.jerk_every < 1 or not args.jerk > 0:
-        fail("--count and --jerk-every must be >= 1 and --jerk positive")
+    if args.count < 1 or args.jerk_every < 1 or args.workers < 1 or not args.jerk > 0:
+        fail("--count, --jerk-every and --workers must be >= 1 and --jerk positive")
     try:
         robot = Robot.load(args.robot)
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
+    from multiprocessing import Pool
+
     from tqdm import tqdm
 
-    ID = robot.inverse_dynamics
     sets = limit_sets(robot, args.jerk)
-    rng = np.random.default_rng(args.seed)
-    times = {k: [] for k in sets}
-    records, violations, failures = [], [], []
-    retime(np.array([robot.home, robot.home + 0.1]), sets["v+a"])  # compile once
-    for i in tqdm(range(args.count), desc="stress_retime", unit="path", disable=None):
-        family, states = random_path(robot, rng)
-        for name, lim in sets.items():
-            if name == "v+a+jerk" and i % args.jerk_every:
-                continue
-            idf = ID if lim.torque is not None else None
-            t0 = time.perf_counter()
-            try:
-                traj = retime(states, lim, idf, batched=True)
-            except (ValueError, RuntimeError) as exc:
-                failures.append(dict(path=i, family=family, states=len(states), limits=name, error=str(exc),
-                                     explained=explained(str(exc))))
-                continue
-            times[name].append(time.perf_counter() - t0)
-            w = worst(traj.sample(1e-3, with_torque=False), lim, ID)
-            bad = {k: r for k, r in w.items() if r > TOLERANCE}
-            records.append(dict(path=i, family=family, states=len(states), limits=name, worst=w,
-                                grid=len(traj.s), duration=traj.duration))
-            if bad:
-                violations.append(dict(path=i, family=family, states=len(states), limits=name, worst=w,
-                                       note=traj.grid_note))
+    tasks = [(i, args.seed, args.jerk_every) for i in range(args.count)]
+    records = []
+    with Pool(args.workers, initializer=_init, initargs=(args.robot, args.jerk)) as pool:
+        for recs in tqdm(pool.imap(one_path, tasks, chunksize=8), total=args.count, desc="stress_retime",
+                         unit="path", disable=None):
+            records += recs
+    failures = [r for r in records if "error" in r]
+    done = [r for r in records if "error" not in r]
+    violations = [r for r in done if max(r["worst"].values()) > TOLERANCE]
+    times = {k: [r["ms"] for r in done if r["limits"] == k] for k in sets}
     print(f"robot {robot.name}; {args.count} paths (seed {args.seed}), jerk {args.jerk:g} rad/s^3 on every "
           f"{args.jerk_every}th path; a violation: sampled (1 kHz) |value| / limit > {TOLERANCE}")
     print(f"{'limits':<10}{'runs':>7}{'failed':>8}{'unexpl.':>8}{'viol.':>7}{'worst':>8}{'median ms':>11}"
           f"{'p90 ms':>9}{'p99 ms':>9}{'max ms':>9}")
     table = {}
     for name in sets:
-        t = np.array(times[name]) * 1e3
+        t = np.array(times[name])
         f = [x for x in failures if x["limits"] == name]
-        recs = [r for r in records if r["limits"] == name]
+        recs = [r for r in done if r["limits"] == name]
         top = max((max(r["worst"].values()) for r in recs), default=float("nan"))
         row = dict(runs=len(t) + len(f), failed=len(f), unexplained=sum(not x["explained"] for x in f),
                    violations=sum(v["limits"] == name for v in violations), worst=top,
@@ -152,7 +173,7 @@ def main() -> int:
         print(f"violation: path {v['path']} ({v['family']}, {v['states']} states), {v['limits']}: {v['worst']}")
     write_json(args.out, dict(robot=robot.name, count=args.count, seed=args.seed, jerk=args.jerk,
                               jerk_every=args.jerk_every, tolerance=TOLERANCE, table=table, failures=failures,
-                              violations=violations,
+                              violations=violations, times_ms=times,
                               machine=dict(python=platform.python_version(), cpu_count=os.cpu_count(),
                                            platform=platform.platform())))
     print(f"wrote {args.out}")
