@@ -141,16 +141,24 @@ def main() -> int:
 
     sets = limit_sets(robot, args.jerk)
     tasks = [(i, args.seed, args.jerk_every) for i in range(args.count)]
-    records = []
-    with Pool(args.workers, initializer=_init, initargs=(args.robot, args.jerk)) as pool:
+    records, n_done = [], 0
+    pool = Pool(args.workers, initializer=_init, initargs=(args.robot, args.jerk))
+    try:  # Ctrl-C stops the run and reports the paths done so far
         for recs in tqdm(pool.imap(one_path, tasks, chunksize=8), total=args.count, desc="stress_retime",
                          unit="path", disable=None):
             records += recs
+            n_done += 1
+            if n_done % 500 == 0:
+                print(f"stress_retime: {n_done} of {args.count} paths", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        print(f"\nstress_retime: interrupted after {n_done} of {args.count} paths; reporting those", file=sys.stderr)
+    finally:
+        pool.terminate()
     failures = [r for r in records if "error" in r]
     done = [r for r in records if "error" not in r]
     violations = [r for r in done if max(r["worst"].values()) > TOLERANCE]
     times = {k: [r["ms"] for r in done if r["limits"] == k] for k in sets}
-    print(f"robot {robot.name}; {args.count} paths (seed {args.seed}), jerk {args.jerk:g} rad/s^3 on every "
+    print(f"robot {robot.name}; {n_done} paths (seed {args.seed}), jerk {args.jerk:g} rad/s^3 on every "
           f"{args.jerk_every}th path; a violation: sampled (1 kHz) |value| / limit > {TOLERANCE}")
     print(f"{'limits':<10}{'runs':>7}{'failed':>8}{'unexpl.':>8}{'viol.':>7}{'worst':>8}{'median ms':>11}"
           f"{'p90 ms':>9}{'p99 ms':>9}{'max ms':>9}")
@@ -171,7 +179,7 @@ def main() -> int:
         print(f"failed: path {x['path']} ({x['family']}, {x['states']} states), {x['limits']}: {x['error']}")
     for v in violations[:10]:
         print(f"violation: path {v['path']} ({v['family']}, {v['states']} states), {v['limits']}: {v['worst']}")
-    write_json(args.out, dict(robot=robot.name, count=args.count, seed=args.seed, jerk=args.jerk,
+    write_json(args.out, dict(robot=robot.name, count=n_done, asked=args.count, seed=args.seed, jerk=args.jerk,
                               jerk_every=args.jerk_every, tolerance=TOLERANCE, table=table, failures=failures,
                               violations=violations, times_ms=times,
                               machine=dict(python=platform.python_version(), cpu_count=os.cpu_count(),
