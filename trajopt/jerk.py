@@ -123,7 +123,7 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
     mid = 0.5 * (s[:-1] + s[1:])
     pd_mid = path_dynamics(path, mid, inverse_dynamics if limits.needs_dynamics else None, batched=batched)
-    d3 = path.dddq(mid)  # q''' is constant on each interval (every knot is a grid point)
+    d3 = path.dddq(mid)  # q''' on each interval (constant there when every knot is a grid point, as in retime's grids)
     vp = velocity_points(path, s, limits, q=pd.q, dq=pd.dq, ddq=pd.ddq)
     bmax, _ = velocity_caps(limits.speed_bound(pd.q, pd.dq), vp)
     B = float(np.median(b_ref[1:-1])) if np.any(b_ref[1:-1] > 0) else 1.0
@@ -174,7 +174,7 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     ap_k, ap_k1 = -1.0 / ds, 1.0 / ds
     ap_k[0], ap_k1[0] = 0.0, 1.0 / (3.0 * ds[0])
     ap_k[K - 1], ap_k1[K - 1] = -1.0 / (3.0 * ds[K - 1]), 0.0
-    jrows = []  # (interval k, point p, joint i, lo, hi)
+    jrows = []  # (intervals k, their end points p, the limit's (2, n) bounds)
     for c in jerks:
         for e in (0, 1):
             k = kk[(kk + e >= 1) & (kk + e <= K - 1)]
