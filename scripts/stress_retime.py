@@ -12,7 +12,8 @@ home -> pick -> home, with cusps where q'(s) = 0). Limit sets: velocity + accele
 robot's dynamics), torque only, and + jerk (--jerk rad/s^3 on every joint; the jerk solver is far slower,
 so only every --jerk-every-th path). A violation is a sampled |value| / limit above 1.005 (velocity,
 acceleration, torque, jerk); a failure is an exception: an explained one names a grid index or a place
-on the path (s = ...), anything else is unexplained. Times are of the whole ``trajopt.retime`` call.
+on the path (s = ...), anything else is unexplained; a path whose states all coincide is refused as input
+(counted apart). Times are of the whole ``trajopt.retime`` call.
 """
 
 from __future__ import annotations
@@ -82,7 +83,14 @@ def worst(samples, lim: Limits, ID) -> dict:
 
 
 def explained(msg: str) -> bool:
+    """A failure that names where: a grid index or a place on the path."""
     return "grid index" in msg or "s = " in msg
+
+
+def refused(msg: str) -> bool:
+    """An input the retimer refuses before retiming: a path whose states all coincide (the rests and
+    reversals families draw a few: every joint still, or two states out and back)."""
+    return msg.startswith("path has zero length")
 
 
 _ROBOT, _SETS = None, None
@@ -160,22 +168,24 @@ def main() -> int:
     times = {k: [r["ms"] for r in done if r["limits"] == k] for k in sets}
     print(f"robot {robot.name}; {n_done} paths (seed {args.seed}), jerk {args.jerk:g} rad/s^3 on every "
           f"{args.jerk_every}th path; a violation: sampled (1 kHz) |value| / limit > {TOLERANCE}")
-    print(f"{'limits':<10}{'runs':>7}{'failed':>8}{'unexpl.':>8}{'viol.':>7}{'worst':>8}{'median ms':>11}"
+    print(f"{'limits':<10}{'runs':>7}{'refused':>8}{'failed':>8}{'unexpl.':>8}{'viol.':>7}{'worst':>8}{'median ms':>11}"
           f"{'p90 ms':>9}{'p99 ms':>9}{'max ms':>9}")
     table = {}
     for name in sets:
         t = np.array(times[name])
-        f = [x for x in failures if x["limits"] == name]
+        every = [x for x in failures if x["limits"] == name]
+        f = [x for x in every if not refused(x["error"])]
         recs = [r for r in done if r["limits"] == name]
         top = max((max(r["worst"].values()) for r in recs), default=float("nan"))
-        row = dict(runs=len(t) + len(f), failed=len(f), unexplained=sum(not x["explained"] for x in f),
+        row = dict(runs=len(t) + len(every), refused=len(every) - len(f), failed=len(f),
+                   unexplained=sum(not x["explained"] for x in f),
                    violations=sum(v["limits"] == name for v in violations), worst=top,
                    **{k: float(np.percentile(t, p)) if t.size else float("nan")
                       for k, p in (("median_ms", 50), ("p90_ms", 90), ("p99_ms", 99), ("max_ms", 100))})
         table[name] = row
-        print(f"{name:<10}{row['runs']:>7}{row['failed']:>8}{row['unexplained']:>8}{row['violations']:>7}"
+        print(f"{name:<10}{row['runs']:>7}{row['refused']:>8}{row['failed']:>8}{row['unexplained']:>8}{row['violations']:>7}"
               f"{row['worst']:>8.4f}{row['median_ms']:>11.2f}{row['p90_ms']:>9.2f}{row['p99_ms']:>9.2f}{row['max_ms']:>9.1f}")
-    for x in failures[:10]:
+    for x in [x for x in failures if not refused(x["error"])][:10]:
         print(f"failed: path {x['path']} ({x['family']}, {x['states']} states), {x['limits']}: {x['error']}")
     for v in violations[:10]:
         print(f"violation: path {v['path']} ({v['family']}, {v['states']} states), {v['limits']}: {v['worst']}")
