@@ -3,7 +3,7 @@ velocity (rad/s), acceleration (rad/s^2), torque (N m) and jerk (rad/s^3) limits
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Iterable, Optional
 
 import numpy as np
@@ -50,6 +50,8 @@ class Limits:
     velocity_scale: float
     jerk: Optional[NDArray[np.float64]]
     constraints: tuple
+    _speed_cache: Optional[tuple] = field(default=None, repr=False, compare=False)
+    _rows_cache: Optional[tuple] = field(default=None, repr=False, compare=False)
 
     def __init__(
         self,
@@ -93,7 +95,8 @@ class Limits:
         if jrk is not None:
             built.append(JointJerk(jrk))
         for key, value in (("velocity", vel), ("acceleration", acc), ("torque", tau), ("velocity_scale", scale),
-                           ("jerk", jrk), ("constraints", tuple(built) + extra)):
+                           ("jerk", jrk), ("constraints", tuple(built) + extra), ("_speed_cache", None),
+                           ("_rows_cache", None)):
             object.__setattr__(self, key, value)
 
     @classmethod
@@ -139,17 +142,27 @@ class Limits:
 
     def speed_bound(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """The largest s'^2 that every speed limit allows at M points ((M,), inf: none) and which row
-        sets it ((M,) index into :meth:`speed_rows`, -1: none)."""
-        M = dq.shape[0]
-        bmax, row = np.full(M, np.inf), np.full(M, -1, dtype=np.int64)
-        base = 0
-        for c in self.of_order(1):
-            b, r = c.speed_bound(q, dq)
-            lower = b < bmax
-            bmax = np.where(lower, b, bmax)
-            row = np.where(lower & (r >= 0), base + r, row)
-            base += len(c.joints)
-        return bmax, row
+        sets it ((M,) index into :meth:`speed_rows`, -1: none). The last answer is kept for the same
+        (unchanged) arrays: a solve asks for the grid's several times."""
+        last = self._speed_cache
+        if last is not None and last[0] is q and last[1] is dq:
+            return last[2]
+        speed = self.of_order(1)
+        if len(speed) == 1:
+            out = speed[0].speed_bound(q, dq)
+        else:
+            M = dq.shape[0]
+            bmax, row = np.full(M, np.inf), np.full(M, -1, dtype=np.int64)
+            base = 0
+            for c in speed:
+                b, r = c.speed_bound(q, dq)
+                lower = b < bmax
+                bmax = np.where(lower, b, bmax)
+                row = np.where(lower & (r >= 0), base + r, row)
+                base += len(c.joints)
+            out = (bmax, row)
+        object.__setattr__(self, "_speed_cache", (q, dq, out))
+        return out
 
     def speed_rows(self) -> list[tuple[str, int]]:
         """(kind, joint 0-based or -1) of every speed-limit row, in the order of :meth:`speed_bound`."""
@@ -162,7 +175,11 @@ class Limits:
     def rows(self, pd) -> tuple[Optional["Rows"], list[tuple[str, int]]]:
         """Every row limit's rows at the points of `pd` stacked side by side: a :class:`Rows` with A, Bq,
         C, lo, hi all (K+1, R) (None when there are no rows), and (kind, joint) per row. Limits that
-        need dynamics are left out when `pd` has none (retime asks for inverse dynamics first)."""
+        need dynamics are left out when `pd` has none (retime asks for inverse dynamics first). The last
+        answer is kept for the same `pd` (a solve asks several times)."""
+        last = self._rows_cache
+        if last is not None and last[0] is pd:
+            return last[1]
         parts, names = [], []
         for c in self.of_order(2):
             if c.needs_dynamics and pd.m is None:
@@ -171,7 +188,10 @@ class Limits:
             parts.append(r)
             names += [(c.name, int(j)) for j in c.joints]
         if not parts:
-            return None, names
-        cat = [np.concatenate([np.broadcast_to(np.asarray(getattr(r, key), dtype=float), r.A.shape) for r in parts], axis=1)
-               for key in ("A", "Bq", "C", "lo", "hi")]
-        return Rows(*cat), names
+            out = (None, names)
+        else:
+            cat = [np.concatenate([np.broadcast_to(np.asarray(getattr(r, key), dtype=float), r.A.shape) for r in parts],
+                                  axis=1) for key in ("A", "Bq", "C", "lo", "hi")]
+            out = (Rows(*cat), names)
+        object.__setattr__(self, "_rows_cache", (pd, out))
+        return out

@@ -27,6 +27,7 @@ from typing import Optional
 import clarabel
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from numpy.typing import NDArray
 
 from .constraints import Rows
@@ -85,16 +86,28 @@ class SolveResult:
     x: NDArray[np.float64]
 
 
+@njit(cache=True, error_model="numpy")
+def _point_scale(bmax, A, Bq, C, lo, hi, est):  # pragma: no cover - compiled
+    for k in range(bmax.shape[0]):
+        e = bmax[k]
+        for r in range(A.shape[1]):
+            room = max(min(hi[k, r] - C[k, r], C[k, r] - lo[k, r]), 1e-3 * (hi[k, r] - lo[k, r]))
+            d = abs(A[k, r]) + abs(Bq[k, r])
+            if d > 0.0 and room / d < e:
+                e = room / d
+        est[k] = e
+
+
 def _scale_estimate(pd: PathDynamics, rows: Optional[Rows], bmax: NDArray[np.float64]) -> float:
     """Order of magnitude of s'^2 on this path, from whichever limits are given: the median over the
     grid of the smallest of the speed bound and, per row lo <= A a + Bq b + C <= hi, the room left at
     rest over |A| + |Bq|."""
-    cand = [bmax]
-    if rows is not None and rows.A.shape[1]:
-        room = np.maximum(np.minimum(rows.hi - rows.C, rows.C - rows.lo), 1e-3 * (rows.hi - rows.lo))
-        with np.errstate(divide="ignore"):
-            cand.append(np.min(room / (np.abs(rows.A) + np.abs(rows.Bq)), axis=1))
-    est = np.min(np.vstack(cand), axis=0)
+    est = np.empty(len(bmax))
+    if rows is None:
+        est[:] = bmax
+    else:
+        _point_scale(np.ascontiguousarray(bmax, dtype=float), *(np.ascontiguousarray(x, dtype=float) for x in
+                     (rows.A, rows.Bq, rows.C, rows.lo, rows.hi)), est)
     est = est[np.isfinite(est) & (est > 0)]
     if est.size == 0:
         return 1.0

@@ -55,6 +55,36 @@ class VelocityPoints:
     joint: NDArray[np.int64]
 
 
+@njit(cache=True)
+def _candidates(be, bq, dd, over):  # pragma: no cover - compiled
+    """velocity_points' choice: the (interval, column) of the kept midpoints and quarter points (bq (K, 3)
+    at u = 1/4, 1/2, 3/4; be (K+1,) at the grid points), and the interior extrema of q'_i (a sign change
+    of q''_i, dd (K+1, n): interval and fraction by linear interpolation)."""
+    K, n = bq.shape[0], dd.shape[1]
+    ki, ci = np.empty(3 * K, dtype=np.int64), np.empty(3 * K, dtype=np.int64)
+    m = 0
+    for k in range(K):
+        b0, b1, bm = be[k], be[k + 1], bq[k, 1]
+        keep_m = np.isfinite(bm) and not (0.5 * (b0 + b1) <= over * bm)
+        left = 0.5 * (b0 + bm) if keep_m else 0.75 * b0 + 0.25 * b1
+        right = 0.5 * (bm + b1) if keep_m else 0.25 * b0 + 0.75 * b1
+        keep_1 = np.isfinite(bq[k, 0]) and not (left <= over * bq[k, 0])
+        keep_3 = np.isfinite(bq[k, 2]) and not (right <= over * bq[k, 2])
+        for c, keep in ((0, keep_1), (1, keep_m), (2, keep_3)):
+            if keep:
+                ki[m], ci[m] = k, c
+                m += 1
+    kp, up = np.empty(K * n, dtype=np.int64), np.empty(K * n)
+    q = 0
+    for k in range(K):
+        for j in range(n):
+            d0, d1 = dd[k, j], dd[k + 1, j]
+            if d0 * d1 < 0:
+                kp[q], up[q] = k, min(max(d0 / (d0 - d1), 0.0), 1.0)
+                q += 1
+    return ki[:m], ci[:m], kp[:q], up[:q]
+
+
 def velocity_points(
     path, s: NDArray[np.float64], limits, rtol: float = 1e-3,
     q: Optional[NDArray[np.float64]] = None, dq: Optional[NDArray[np.float64]] = None,
@@ -84,21 +114,9 @@ def velocity_points(
     qv, dqv = path.derivatives(sv.ravel(), 1)
     bq, jq = limits.speed_bound(qv, dqv)
     bq, jq = bq.reshape(K, 3), jq.reshape(K, 3)
-    be, _ = limits.speed_bound(path.q(s) if q is None else q, path.dq(s) if dq is None else dq)
-    b0, b1 = be[:-1], be[1:]
-    over = 1.0 + rtol
-    with np.errstate(invalid="ignore"):
-        keep_m = np.isfinite(bq[:, 1]) & ~(0.5 * (b0 + b1) <= over * bq[:, 1])
-        left = np.where(keep_m, 0.5 * (b0 + bq[:, 1]), 0.75 * b0 + 0.25 * b1)
-        right = np.where(keep_m, 0.5 * (bq[:, 1] + b1), 0.25 * b0 + 0.75 * b1)
-        keep_1 = np.isfinite(bq[:, 0]) & ~(left <= over * bq[:, 0])
-        keep_3 = np.isfinite(bq[:, 2]) & ~(right <= over * bq[:, 2])
-    keep = np.column_stack([keep_1, keep_m, keep_3])
-    ki, ci = np.nonzero(keep)
+    be, _ = limits.speed_bound(*path.derivatives(s, 1)) if q is None or dq is None else limits.speed_bound(q, dq)
     dd = path.ddq(s) if ddq is None else ddq
-    k_pk, j_pk = np.nonzero(dd[:-1] * dd[1:] < 0)
-    d0, d1 = dd[k_pk, j_pk], dd[k_pk + 1, j_pk]
-    u_pk = np.clip(d0 / (d0 - d1), 0.0, 1.0)
+    ki, ci, k_pk, u_pk = _candidates(be, bq, np.ascontiguousarray(dd, dtype=float), 1.0 + rtol)
     s_pk = s[k_pk] + u_pk * ds[k_pk]
     b_pk, j_pk2 = limits.speed_bound(*path.derivatives(s_pk, 1))
     fin = np.isfinite(b_pk) & (b_pk > 0)
@@ -109,6 +127,37 @@ def velocity_points(
         bmax=np.concatenate([bq[ki, ci], b_pk[fin]]),
         joint=np.concatenate([jq[ki, ci], j_pk2[fin]]),
     )
+
+
+@njit(cache=True, error_model="numpy")
+def _caps(bmax, k, u, c, vjoint, start_b, end_b, out, joint):  # pragma: no cover - compiled
+    """velocity_caps' loop: out, joint (K+1,) start as bmax and its rows and end as the caps."""
+    K = bmax.shape[0] - 1
+    for i in range(k.shape[0]):
+        kk, uu, cc = k[i], u[i], c[i]
+        b0, b1 = bmax[kk], bmax[kk + 1]
+        # the check alone bounds b_k by c / (1 - u) and b_{k+1} by c / u: an end bound far above that
+        # (q' almost zero there, e.g. at a cusp) would otherwise scale the other end's bound to nothing
+        b0c, b1c = min(b0, cc / (1.0 - uu)), min(b1, cc / uu)
+        if np.isfinite(b0) and np.isfinite(b1):
+            chord = (1.0 - uu) * b0c + uu * b1c
+            lam = min(1.0, cc / chord) if np.isfinite(chord) else 1.0
+            cap0, cap1 = lam * b0c, lam * b1c
+        else:
+            cap0, cap1 = cc, cc
+        if kk == 0:
+            cap1 = (cc - (1.0 - uu) * start_b) / uu
+        if kk == K - 1:
+            cap0 = (cc - uu * end_b) / (1.0 - uu)
+        # the smallest cap wins (ties: the later check), and only where it lowers the bound
+        if cap0 < bmax[kk] and cap0 <= out[kk]:
+            out[kk], joint[kk] = cap0, vjoint[i]
+        if cap1 < bmax[kk + 1] and cap1 <= out[kk + 1]:
+            out[kk + 1], joint[kk + 1] = cap1, vjoint[i]
+    out[0], out[K] = bmax[0], bmax[K]  # fixed by the boundary speeds (checked against bmax)
+    for p in range(K + 1):
+        if out[p] < 0.0:
+            out[p] = 0.0
 
 
 def velocity_caps(
@@ -133,26 +182,9 @@ def velocity_caps(
     bmax, vj = bound
     if vp is None or vp.k.size == 0:
         return bmax, vj
-    K = len(bmax) - 1
-    k, u, c = vp.k, vp.u, vp.bmax
-    b0, b1 = bmax[k], bmax[k + 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        # the check alone bounds b_k by c / (1 - u) and b_{k+1} by c / u: an end bound far above that
-        # (q' almost zero there, e.g. at a cusp) would otherwise scale the other end's bound to nothing
-        b0c, b1c = np.minimum(b0, c / (1.0 - u)), np.minimum(b1, c / u)
-        chord = (1.0 - u) * b0c + u * b1c
-        lam = np.where(np.isfinite(chord), np.minimum(1.0, c / chord), 1.0)
-        cap0 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b0c, c)
-        cap1 = np.where(np.isfinite(b0) & np.isfinite(b1), lam * b1c, c)
-        first, last = k == 0, k == K - 1
-        cap1 = np.where(first, (c - (1.0 - u) * start_b) / u, cap1)
-        cap0 = np.where(last, (c - u * end_b) / (1.0 - u), cap0)
-    out, joint = bmax.copy(), vj.copy()
-    for idx, cap in ((k, cap0), (k + 1, cap1)):
-        order = np.argsort(-cap, kind="stable")  # the smallest cap written last wins
-        i, v, j = idx[order], cap[order], vp.joint[order]
-        low = v < out[i]
-        out[i[low]] = v[low]
-        joint[i[low]] = j[low]
-    out[0], out[K] = bmax[0], bmax[K]  # fixed by the boundary speeds (checked against bmax)
-    return np.maximum(out, 0.0), joint
+    out, joint = bmax.astype(float), vj.astype(np.int64)
+    _caps(np.ascontiguousarray(bmax, dtype=float), vp.k, vp.u, vp.bmax, vp.joint, float(start_b), float(end_b),
+          out, joint)
+    joint[[0, -1]] = vj[[0, -1]]
+    return out, joint
+
