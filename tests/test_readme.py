@@ -57,6 +57,15 @@ QUICK_SIZES = [
     ("--family shelf --steps 2048 --out models/policy", "--family shelf --steps 256 --eval-episodes 2 --out models/policy"),
     # the SB3 example: one rollout (n_steps=512) and one update instead of four
     ("model.learn(total_timesteps=2_048)", "model.learn(total_timesteps=512)"),
+    # the planning profile, the whole-call table and plan_many: a few calls each, every column written
+    ("profile-plan --runs 20", "profile-plan --runs 3"),
+    ("--runs 10 --checker fast --no-ompl --out out/bench/whole", "--runs 3 --checker fast --no-ompl --out out/bench/whole"),
+    ("bench-plan-many --queries 40", "bench-plan-many --queries 8"),
+    ("stress-retime --count 20", "stress-retime --count 4"),
+    # the Panda's published problems: one per family, the kernel timed on fewer configurations
+    ("--checker fast --param range=1.0 --limit 2 --out out/mbm_fast.json",
+     "--checker fast --param range=1.0 --limit 1 --kernel-configs 2000 --out out/mbm_fast.json"),
+    ("--mbm-limit 2 --configs 200 --boundary 2", "--mbm-limit 1 --configs 50 --boundary 1"),
 ]
 
 
