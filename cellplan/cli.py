@@ -45,6 +45,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("check-agreement", "check_agreement", "agreement of the fast collision backend with PyBullet"),
     ("search-contract", "search_contract", "adversarial search of both backends' contact contracts at edges and corners"),
     ("bench-world", "bench_world", "collision-checking speed of both backends (make bench)"),
+    ("bench-ik", "bench_ik", "numerical inverse kinematics on random reachable poses: success rate, error, time"),
     ("bench-retime", "bench_retime", "retiming speed and quality beside toppra"),
     ("stress-retime", "stress_retime", "retime thousands of seeded random paths under every limit set"),
     ("bench-env", "bench_env", "speed and memory of the Gymnasium reach env"),

@@ -6,7 +6,7 @@ The steps:
 1. Input checks before any planning (``planners.request.make_request``): planner name, parameters,
    start and goal (length, NaN, joint limits, collisions; ``InvalidQuery`` names which end and why,
    from ``checker.why_invalid``). A pose goal (``goal`` as a 4x4 matrix or ``goal_pose``) is turned into
-   joint goals by ``envs.robot.kinematics.ik``; its collision-free solutions all become OMPL goal states
+   joint goals by ``envs.robot.numerical_ik.pose_solutions`` (the analytic IK, or the numerical one); its collision-free solutions all become OMPL goal states
    (``ob.GoalStates``), so the planner reaches whichever it finds first. The result is one frozen
    ``PlanRequest`` that every later step reads.
 2. ``solve``: ``SimpleSetup.solve`` with a ``time_limit`` termination condition

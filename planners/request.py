@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING, Iterator, Mapping
 import numpy as np
 
 from envs.robot.errors import IKError
-from envs.robot.kinematics import check_pose, ik, why_unreachable
+from envs.robot.kinematics import check_pose, why_unreachable
+from envs.robot.numerical_ik import pose_solutions
 from planners.errors import InvalidQuery
 from envs.collision.factory import make_verifier
 from envs.collision.protocol import CollisionChecker
@@ -188,7 +189,8 @@ def check_configuration(checker, q, which: str) -> np.ndarray:
 
 def goal_configurations(checker, goal, goal_pose, start_q: np.ndarray) -> list[np.ndarray]:
     """The joint goals of a query: ``goal`` checked, or every valid IK solution of the pose ``goal``
-    (a 4x4 matrix, m) or ``goal_pose``, nearest to ``start_q`` first."""
+    (a 4x4 matrix, m) or ``goal_pose``, nearest to ``start_q`` first (``envs.robot.numerical_ik.
+    pose_solutions``: the analytic IK's solutions, or up to 8 numerical ones for a robot without one)."""
     if goal is not None and goal_pose is not None:
         raise ValueError("give either goal (joint values or a 4x4 pose) or goal_pose, not both")
     if goal is None and goal_pose is None:
@@ -199,7 +201,7 @@ def goal_configurations(checker, goal, goal_pose, start_q: np.ndarray) -> list[n
     robot = checker.robot
     try:
         T = check_pose(pose)
-        solutions = ik(robot, T, near=start_q)
+        solutions = pose_solutions(robot, T, near=start_q)  # analytic IK where the robot has one, else numerical
     except IKError as exc:
         raise InvalidQuery("goal", f"goal pose: {exc}") from None
     if len(solutions) == 0:

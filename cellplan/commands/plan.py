@@ -20,7 +20,7 @@ from cellplan.common import MAX_COUNT, Parser, UserError, check_out_file, check_
 def add_query_options(parser: argparse.ArgumentParser, checker: str = "bullet") -> None:
     parser.add_argument("--scene", required=True, help="scene name (%s) or a scene file path" % _scene_names())
     parser.add_argument("--start", required=True, metavar="FILE", help="start file: six joint values")
-    parser.add_argument("--robot", default="irb140", help="robot name or TOML path (default irb140)")
+    parser.add_argument("--robot", default="irb140", help="robot name, TOML or URDF path (default irb140)")
     parser.add_argument("--degrees", action="store_true",
                         help="start/goal files (and --goal-pose angles) are in degrees instead of radians")
     parser.add_argument("--resolution", type=float, default=None, metavar="RAD",
@@ -39,14 +39,22 @@ def _scene_names() -> str:
         return "see scenes.names()"
 
 
-def load_checker(args):
-    import scenes
-    from envs import Robot, make_checker
+def load_robot(args):
+    """The ``--robot`` as a ``Robot`` (``UserError`` naming what is wrong with it)."""
+    from envs import Robot
 
     try:
-        robot = Robot.load(args.robot)
+        return Robot.load(args.robot)
     except (ValueError, OSError) as exc:
         raise UserError(f"robot: {one_line(exc)}") from None
+
+
+def load_checker(args, robot=None):
+    """A checker of ``--checker`` for ``robot`` (default: ``--robot``) in ``--scene``."""
+    import scenes
+    from envs import make_checker
+
+    robot = load_robot(args) if robot is None else robot
     try:
         scene = scenes.load(args.scene)
     except (ValueError, OSError, KeyError) as exc:
@@ -127,10 +135,11 @@ def _plan(args) -> int:
     check_range(args.min_states, "--min-states", 2, MAX_COUNT)
     if args.resolution is not None:
         check_range(args.resolution, "--resolution", 1e-4, 1.0, " rad")
-    start = read_joint_file(args.start, degrees=args.degrees)
+    robot = load_robot(args)
+    start = read_joint_file(args.start, n=robot.dof, degrees=args.degrees)
     goal = goal_pose = None
     if args.goal is not None:
-        goal = read_joint_file(args.goal, degrees=args.degrees)
+        goal = read_joint_file(args.goal, n=robot.dof, degrees=args.degrees)
     else:
         try:
             v = [float(x) for x in args.goal_pose]
@@ -146,7 +155,7 @@ def _plan(args) -> int:
     seeded = args.sampler is not None or args.policy is not None
     if seeded and goal is None:
         raise UserError("--sampler and --policy need a joint-space --goal file, not --goal-pose")
-    world = load_checker(args)
+    world = load_checker(args, robot)
     try:
         sampler = None
         if seeded:
