@@ -11,7 +11,9 @@ joint limits are checked, and the output says so. Time-optimal retiming (--gamma
 reachability solver, --gamma > 0 the SOCP; the torques come from the robot file's own dynamics. The grid
 (automatic, or --grid points with every path state among them) is refined until the sampled trajectory
 meets its limits within 0.5%; the output says which grid was used and why. The trajectory CSV has the columns
-t, q1..q6, qd1..qd6, qdd1..qdd6, tau1..tau6 (s, rad, rad/s, rad/s^2, N m), sampled every --dt s.
+t, q1..qn, qd1..qdn, qdd1..qddn, tau1..taun (s, rad, rad/s, rad/s^2, N m; n = the robot's joints: 6 for
+the IRB140, 7 for the Panda, whose velocity and effort limits come from its URDF and acceleration limits
+from the robot.toml beside it), sampled every --dt s.
 """
 
 from __future__ import annotations
@@ -34,11 +36,11 @@ from planners.retiming import retime_path
 
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("path", help="path CSV (header q1..q6, radians)")
+    parser.add_argument("path", help="path CSV (header q1..qn, radians)")
     parser.add_argument("--out", required=True, help="trajectory CSV to write")
     parser.add_argument("--plots", default=None, help="folder for the Figures 5.4-5.9 plots (PNG)")
     parser.add_argument("--scene", default=None, help="scene to re-check the spline in (name or file)")
-    parser.add_argument("--robot", default="irb140")
+    parser.add_argument("--robot", default="irb140", help="robot name, TOML or URDF path (default irb140)")
     parser.add_argument("--gamma", type=float, default=0.0, help="time-energy weight (thesis (5.14)); 0 = time-optimal")
     parser.add_argument("--scale", type=float, default=1.0, help="velocity-limit scale in (0, 1]")
     parser.add_argument("--grid", type=int, default=None,
