@@ -68,3 +68,34 @@ def test_cellplan_retime_robot_panda_writes_seven_joint_columns(panda, tmp_path)
     within(data[:, 8:15], panda.max_velocity)
     within(data[:, 15:22], panda.max_acceleration)
     within(data[:, 22:29], panda.max_torque)
+
+
+@pytest.fixture(scope="module")
+def panda_trajectory(panda, tmp_path_factory) -> Path:
+    """The retimed three-state Panda path as a trajectory CSV (samples every 1 ms)."""
+    out = tmp_path_factory.mktemp("panda") / "traj.csv"
+    retime_path(panda, STATES).samples.save_csv(str(out))
+    return out
+
+
+def test_ros_export_of_a_panda_trajectory_has_the_urdfs_joint_names(panda, panda_trajectory, tmp_path, capsys):
+    import yaml
+    from cellplan.cli import run
+
+    out = tmp_path / "traj.yaml"
+    assert run("export", [str(panda_trajectory), "--robot", "panda", "--ros", str(out)]) == 0
+    msg = yaml.safe_load(out.read_text())
+    assert msg["joint_names"] == [f"panda_joint{j}" for j in range(1, 8)]
+    points = msg["points"]
+    assert np.allclose(points[0]["positions"], STATES[0]) and np.allclose(points[-1]["positions"], STATES[-1], atol=1e-9)
+    assert all(len(p["positions"]) == len(p["velocities"]) == 7 for p in points)
+
+
+def test_rapid_export_refuses_the_panda_in_one_sentence(panda_trajectory, tmp_path, capsys):
+    from cellplan.cli import run
+
+    mod, yml = tmp_path / "traj.mod", tmp_path / "traj.yaml"
+    assert run("export", [str(panda_trajectory), "--robot", "panda", "--rapid", str(mod), "--ros", str(yml)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "robot 'panda' (Franka Emika Panda) is not an ABB arm" in err
+    assert not mod.exists() and not yml.exists()

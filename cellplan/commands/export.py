@@ -4,7 +4,8 @@
     python scripts/export.py out/trajectory.csv --ros out/traj.yaml      # ROS 2 trajectory_msgs/JointTrajectory
     python scripts/export.py out/trajectory.csv --csv out/checked.csv    # the same CSV format, checked
 
-The trajectory is refused (one sentence, exit 1, nothing written) when it has another robot's number of
+The trajectory is refused (one sentence, exit 1, nothing written) when --rapid is asked for a robot that
+is not an ABB arm (--ros takes any robot, with its URDF's joint names), when it has another robot's number of
 joints, leaves the robot's joint ranges, or exceeds its velocity, acceleration or torque limits by more
 than --limit-tolerance, in its columns or in its motion: the positions and times must move within the
 velocity limits, the velocities change within the acceleration limits, the qd column must belong to
@@ -37,6 +38,12 @@ def tcp_deviation(robot: Robot, t: np.ndarray, q: np.ndarray, keep: np.ndarray) 
     return float(np.linalg.norm(robot.fk(q)[:, :3, 3] - robot.fk(interp)[:, :3, 3], axis=1).max())
 
 
+def is_abb(robot: Robot) -> bool:
+    """Whether ``robot`` is an ABB arm (RAPID's robots): its name starts with "irb" or "abb", or its
+    description names ABB (the shipped IRB140 files say "ABB IRB140 ...")."""
+    return robot.name.lower().startswith(("irb", "abb")) or "ABB" in robot.description.split()
+
+
 def check_outputs(trajectory: str, outputs: dict[str, str]) -> None:
     """One sentence (exit 1) unless every output (option -> path) can be written, before any work: a
     file in an existing, writable folder, not the input trajectory, and no two options naming one file."""
@@ -61,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rapid", help="write an ABB RAPID module (.mod)")
     parser.add_argument("--ros", help="write a ROS 2 JointTrajectory message (.yaml)")
     parser.add_argument("--csv", help="write the checked trajectory in the same CSV format")
-    parser.add_argument("--robot", default="irb140", help="robot name or .toml file whose limits apply")
+    parser.add_argument("--robot", default="irb140", help="robot name, .toml or .urdf file whose limits apply")
     parser.add_argument("--payload", type=float, default=0.0,
                         help="payload mass, kg, 0.08 m past the flange, as given to retime (for the torque check)")
     parser.add_argument("--tolerance-deg", type=float, default=0.05,
@@ -84,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
         fail(f"--limit-tolerance must be a number >= 0, got {args.limit_tolerance}")
     try:
         robot = Robot.load(args.robot)
+        if args.rapid and not is_abb(robot):
+            raise ValueError(f"--rapid writes ABB RAPID, and robot {robot.name!r} ({robot.description.split('(')[0].strip()}) "
+                             "is not an ABB arm: export it with --ros or --csv")
         if args.payload > 0:
             robot = robot.with_payload(args.payload)
         samples = load_csv(args.trajectory)
