@@ -11,7 +11,7 @@ import pytest
 
 from envs import Robot
 from envs.robot import IKError
-from envs.robot import ik_kernels, numerical_ik
+from envs.robot import chain_kernels, numerical_ik
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def test_rotation_vector_of_half_and_small_turns():
         K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
         R = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
         v = np.empty(3)
-        ik_kernels.rotation_vector(R, v)
+        chain_kernels.rotation_vector(R, v)
         assert abs(np.linalg.norm(v) - angle) < 1e-6
         if angle < math.pi - 1e-3:
             assert np.allclose(v, angle * axis, atol=1e-9)
@@ -90,7 +90,7 @@ def test_the_compiled_chain_equals_the_robots_fk_and_jacobian(name):
     rng = np.random.default_rng(0)
     for _ in range(5):
         q = rng.uniform(robot.lower, robot.upper)
-        ik_kernels.pose_jacobian(q, *chain, R, p, J)
+        chain_kernels.pose_jacobian(q, *chain, R, p, J)
         T = robot.fk(q)
         assert np.allclose(R, T[:3, :3], atol=1e-12) and np.allclose(p, T[:3, 3], atol=1e-12)
         assert np.allclose(J, robot.jacobian(q), atol=1e-12)

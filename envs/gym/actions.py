@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from envs.robot import Robot
-from envs.robot import kernels
+from envs.robot.flange import cartesian_step
 
 ACTIONS = ("joint", "cartesian")
 
@@ -37,14 +37,12 @@ class CartesianAction:
     def __init__(self, robot: Robot, step: float, max_step: np.ndarray, damping: float = 0.02, iterations: int = 2):
         self.robot, self.step, self.max_step = robot, float(step), np.ascontiguousarray(max_step, dtype=float)
         self.damping, self.iterations = float(damping), int(iterations)
-        n = robot.dof
-        self._frames, self._jac = np.empty((n + 1, 4, 4)), np.empty((6, n))
+        self._step = cartesian_step(robot)  # the DH kernel, or the joint chain's for a URDF robot
 
     def target(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The configuration (rad) that moves the flange by ``a * step`` from ``q``, as far as
-        ``max_step`` allows (one compiled call: ``envs.robot.kernels.cartesian_target``)."""
+        ``max_step`` allows (one compiled call: ``envs.robot.flange.cartesian_step``)."""
         out = np.empty(self.robot.dof)
-        kernels.cartesian_target(np.ascontiguousarray(q, dtype=float), np.asarray(a, dtype=float) * self.step,
-                                 self.robot.dh_table, self.max_step, self.damping, self.iterations, out,
-                                 self._frames, self._jac)
+        self._step(np.ascontiguousarray(q, dtype=float), np.asarray(a, dtype=float) * self.step, self.max_step,
+                   self.damping, self.iterations, out)
         return out

@@ -112,7 +112,9 @@ def _compose(env: ArmEnv, parent: type, flat: bool, options: dict) -> None:
 
 class ArmReachEnv(ArmGoalEnv):
     """Bring a 6-DOF arm (ABB IRB140 by default) from a start to a goal without collision, in a work
-    cell that is fixed or drawn anew at every reset.
+    cell that is fixed or drawn anew at every reset. ``robot`` takes any ``Robot`` or ``Robot.load``
+    name (``robot="panda"``: 7 joints, so the 6s below are 7s; position goals and the Cartesian action
+    run on its URDF joint chain, ``envs.robot.flange``).
 
     ## Action space
     ``Box(-1, 1, (6,), float32)``: a normalised joint step. Action ``a`` moves the joints by

@@ -74,6 +74,10 @@ class ArmReachVectorEnv(VectorEnv):
         self.limits, self.on_collision = parts["limits"], parts["on_collision"]
         self.terminate_on_success = bool(parts["terminate_on_success"])
         self.robot = self.world.robot
+        if self.robot.tree is not None:
+            self.world.close()
+            raise ValueError(f"robot {self.robot.name!r} comes from a URDF and the batched env runs on DH kernels: "
+                             "use ArmReachEnv(robot=...), one env per worker")
         self.task.set_scene(self.world.scene)
         self._obstacles = self.encoder.encode_scene(self.world.scene)  # (6 * n_obstacles,): one scene
         self.num_envs = int(num_envs)

@@ -1,7 +1,7 @@
 """Numerical inverse kinematics for robots without an analytic solver (a URDF robot such as the Panda,
 any 7-joint arm, a DH table without a spherical wrist).
 
-Damped least squares (Levenberg-Marquardt, compiled: ``envs.robot.ik_kernels``) on the robot's chain
+Damped least squares (Levenberg-Marquardt, compiled: ``envs.robot.chain_kernels``) on the robot's chain
 (the same arithmetic as ``robot.fk`` and ``robot.jacobian``, ``chain_arrays``): the error is the
 flange's position error (m) and its orientation error as a rotation vector (rad), both in the base
 frame; each step is ``dq = J^T (J J^T + lambda^2 I)^-1 e`` (lambda = ``DAMPING`` far from the pose,
@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from envs.robot import ik_kernels
+from envs.robot import chain_kernels
 from envs.robot.errors import IKError
 
 DAMPING = 0.05  #: lambda far from the pose (m and rad mixed: the error vector's units)
@@ -32,7 +32,7 @@ RESTARTS = 200  #: attempts before giving up (near the Panda's joint limits 50 a
 
 
 def chain_arrays(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The robot as the compiled kernels' chain (``envs.robot.ik_kernels``): (origins (n, 4, 4), axes
+    """The robot as the compiled kernels' chain (``envs.robot.chain_kernels``): (origins (n, 4, 4), axes
     (n, 3), prismatic (n,), tip (4, 4)), built once per robot. A URDF robot: its group joints' origins and
     axes and its tip link's pose on the last body. A DH robot: body i is URDF link frame i (DH frame
     i - 1 turned by q_i + offset_i about z), so joint i's origin is DH frame i - 1's fixed part
@@ -64,7 +64,7 @@ def pose_error(robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
     from ``robot.fk(q)`` to the target ``T`` (4x4)."""
     cur = robot.fk(q)
     w = np.empty(3)
-    ik_kernels.rotation_vector(np.ascontiguousarray(T[:3, :3] @ cur[:3, :3].T), w)
+    chain_kernels.rotation_vector(np.ascontiguousarray(T[:3, :3] @ cur[:3, :3].T), w)
     return np.concatenate([T[:3, 3] - cur[:3, 3], w])
 
 
@@ -102,7 +102,7 @@ def solutions(robot, T, *, near=None, seed: int = 0, count: int = 1, restarts: i
         else:
             q0 = rng.uniform(lower, upper)
         q = np.array(q0, dtype=float)
-        ik_kernels.attempt(q, T, origins, axes, prismatic, tip, lower, upper, iterations, position_tol,
+        chain_kernels.attempt(q, T, origins, axes, prismatic, tip, lower, upper, iterations, position_tol,
                            orientation_tol, DAMPING, MAX_STEP, err)
         dp, dw = float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
         if dp <= position_tol and dw <= orientation_tol:

@@ -16,7 +16,7 @@ from envs.collision.protocol import CollisionChecker, bisection_order
 from envs.gym.arguments import choice, integer, number
 from envs.gym.tasks.protocol import Problem
 from envs.robot import Robot
-from envs.robot import kernels
+from envs.robot.flange import flange_positions
 from scenes import Scene
 
 GOALS = ("joint", "position")
@@ -108,7 +108,7 @@ class ReachTask:
         self._half_range = (self._upper - self._lower) / 2.0
         self._mid = (self._upper + self._lower) / 2.0
         self._frames = [robot.frame_index("wrist"), robot.frame_index("tool0")]
-        self._dh = robot.dh_table
+        self._flange = flange_positions(robot)  # compiled: the DH kernel, or a URDF robot's chain
         self._boxes = np.zeros((0, 2, 3))
         self._warned_fallback = False
 
@@ -130,11 +130,11 @@ class ReachTask:
 
     def achieved_goal(self, q: np.ndarray) -> np.ndarray:
         """The goal vector (float32) the arm achieves at ``q`` ((n,) rad): the normalised joints, or the
-        flange position (m; compiled, ``envs.robot.kernels.flange_positions``, equal to ``robot.fk``'s)."""
+        flange position (m; compiled, ``envs.robot.flange.flange_positions``, equal to ``robot.fk``'s)."""
         if self.goal_mode == "joint":
             return ((q - self._mid) / self._half_range).astype(np.float32)
         out = np.empty((1, 3))
-        kernels.flange_positions(np.ascontiguousarray(q, dtype=np.float64).reshape(1, -1), self._dh, out)
+        self._flange(np.ascontiguousarray(q, dtype=np.float64).reshape(1, -1), out)
         return out[0].astype(np.float32)
 
     desired_goal = achieved_goal  # the goal vector of a goal configuration
@@ -280,7 +280,7 @@ class ReachTask:
         if self.goal_mode == "joint":
             return np.linalg.norm(goals - q0, axis=1)
         x = np.empty((len(goals) + 1, 3))
-        kernels.flange_positions(np.vstack([q0[None], goals]), self._dh, x)
+        self._flange(np.ascontiguousarray(np.vstack([q0[None], goals]), dtype=np.float64), x)
         return np.linalg.norm(x[1:] - x[0], axis=1)
 
     def _fitting(self, q0: np.ndarray, goals: np.ndarray) -> np.ndarray:
@@ -443,7 +443,7 @@ class ReachTask:
         if self.goal_mode == "joint":
             return float(np.linalg.norm(q1 - q0))
         x = np.empty((2, 3))
-        kernels.flange_positions(np.stack([q0, q1]).astype(np.float64), self._dh, x)  # robot.fk's, compiled
+        self._flange(np.stack([q0, q1]).astype(np.float64), x)  # robot.fk's, compiled
         return float(np.linalg.norm(x[1] - x[0]))
 
 

@@ -1,5 +1,8 @@
-"""Compiled (numba, cached on disk) kernels of the numerical IK (``envs.robot.numerical_ik``): the
-flange pose and geometric Jacobian of a joint chain, and one damped-least-squares attempt.
+"""Compiled (numba, cached on disk) kinematics of a joint chain, for robots without a DH table (a URDF
+robot; ``envs.robot.kernels`` is the DH robots'): the flange pose and geometric Jacobian, one
+damped-least-squares IK attempt (``envs.robot.numerical_ik``), the flange positions of a batch and the
+Cartesian step of the envs' Cartesian action (``envs.gym.actions``). ``numerical_ik.chain_arrays(robot)``
+builds the chain.
 
 A chain is ``origins`` ((n, 4, 4): joint i's fixed transform from body i to its joint frame, m),
 ``axes`` ((n, 3): the joint axis in its joint frame, unit), ``prismatic`` ((n,): 1.0 for a sliding
@@ -130,3 +133,45 @@ def attempt(q, target, origins, axes, prismatic, tip, lower, upper, iterations, 
             q[j] = min(max(q[j] + dq[j], lower[j]), upper[j])
         steps += 1
     return steps
+
+
+@njit(cache=True)
+def flange_positions(Q, origins, axes, prismatic, tip, out):
+    """Flange origins ``out`` ((m, 3) m, base frame) of the rows of ``Q`` ((m, n))."""
+    n = Q.shape[1]
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    J = np.empty((6, n))
+    for k in range(Q.shape[0]):
+        pose_jacobian(np.ascontiguousarray(Q[k]), origins, axes, prismatic, tip, R, p, J)
+        out[k, 0], out[k, 1], out[k, 2] = p[0], p[1], p[2]
+
+
+@njit(cache=True)
+def cartesian_target(q, dx, origins, axes, prismatic, tip, max_step, damping, iterations, out):
+    """``envs.robot.kernels.cartesian_target`` on a chain: the configuration ``out`` ((n,)) that moves
+    the flange origin by ``dx`` ((3,) m, base frame) from ``q``: damped least squares ``dq = J^T (J J^T +
+    damping^2 I)^-1 e`` on the (3, n) position Jacobian, re-linearised ``iterations`` times, then the
+    step scaled down as a whole so that no joint moves more than ``max_step`` ((n,))."""
+    n = q.shape[0]
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    J = np.empty((6, n))
+    for i in range(n):
+        out[i] = q[i]
+    pose_jacobian(out, origins, axes, prismatic, tip, R, p, J)
+    g = p + dx
+    d2 = damping * damping
+    for it in range(iterations):
+        if it > 0:
+            pose_jacobian(out, origins, axes, prismatic, tip, R, p, J)
+        Jp = np.ascontiguousarray(J[:3])
+        y = np.linalg.solve(Jp @ Jp.T + d2 * np.eye(3), g - p)
+        for k in range(n):
+            out[k] += Jp[0, k] * y[0] + Jp[1, k] * y[1] + Jp[2, k] * y[2]
+    over = 0.0
+    for k in range(n):
+        over = max(over, abs(out[k] - q[k]) / max_step[k])
+    if over > 1.0:
+        for k in range(n):
+            out[k] = q[k] + (out[k] - q[k]) / over
