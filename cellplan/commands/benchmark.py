@@ -8,7 +8,7 @@ import math
 import re
 import sys
 
-from cellplan.commands.plan import add_query_options, load_checker
+from cellplan.commands.plan import add_query_options, load_checker, load_robot
 from cellplan import common
 from cellplan.common import Parser, UserError, one_line, prog
 
@@ -83,10 +83,11 @@ def _benchmark(args) -> int:
     except ValueError as exc:
         raise UserError(f"--out: {exc}") from None
     common.check_out_dir(args.out, "--out")  # and that it can be written in
-    start = read_joint_file(args.start, degrees=args.degrees)
-    goal = read_joint_file(args.goal, degrees=args.degrees)
+    robot = load_robot(args)
+    start = read_joint_file(args.start, n=robot.dof, degrees=args.degrees)
+    goal = read_joint_file(args.goal, n=robot.dof, degrees=args.degrees)
     recheck = args.recheck or ("bullet" if args.checker == "fast" else "none")
-    world = load_checker(args)
+    world = load_checker(args, robot)
     kw = {} if args.resolution is None else {"resolution": args.resolution}
     try:
         result = run_benchmark(
