@@ -112,3 +112,19 @@ def test_cellplan_plan_takes_a_panda_pose_goal(tmp_path, capsys):
                         *far, "--out", str(tmp_path / "q.csv")]) == 1
     assert "numerical IK for robot 'panda' found no configuration" in capsys.readouterr().err
     assert not (tmp_path / "q.csv").exists()
+
+
+def test_bench_ik_writes_its_table_and_json_and_refuses_zero_poses(tmp_path, capsys):
+    import json
+
+    from cellplan.cli import run
+
+    out = tmp_path / "ik.json"
+    assert run("bench-ik", ["--poses", "5", "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["robot"] == "panda" and data["solved"] == 5 and data["success_rate"] == 1.0
+    assert data["position_error_m"]["max"] <= 1e-6 and data["orientation_error_rad"]["max"] <= 1e-6
+    assert "5/5" in capsys.readouterr().out
+    assert run("bench-ik", ["--poses", "0", "--out", str(tmp_path / "no.json")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "--poses" in err and "\n" not in err and not (tmp_path / "no.json").exists()
