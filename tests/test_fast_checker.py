@@ -382,3 +382,18 @@ def test_plan_script_plans_with_either_checker_to_the_same_path(tmp_path, capsys
         paths[checker] = np.loadtxt(out, delimiter=",", skiprows=1)
     assert "re-checked at 0.2 deg" in capsys.readouterr().out
     np.testing.assert_allclose(paths["fast"], paths["bullet"], atol=1e-12)
+
+
+def test_gjk_triangle_step_survives_a_degenerate_simplex():
+    """A GJK simplex with two equal support points (met by the Panda's exact mesh hulls at a contact
+    boundary in a published table_under_pick scene) divided 0 by 0 in the compiled kernel and raised
+    ZeroDivisionError out of ``is_valid``; the zero-length edge now falls back to its vertex."""
+    from envs.collision.fast.gjk import _triangle
+
+    W = np.zeros((8, 3))
+    W[0] = W[1] = (1.0, 0.0, 0.0)  # a == b
+    W[2] = (-1.0, 0.0, 0.0)
+    x, y, z, mask = _triangle(W, 0, 1, 2)
+    assert np.isfinite([x, y, z]).all() and (x, y, z) == (1.0, 0.0, 0.0) and mask == 3
+    W[2] = (1.0, 0.0, 0.0)  # all three equal: no area
+    assert _triangle(W, 0, 1, 2)[:3] == (1.0, 0.0, 0.0)

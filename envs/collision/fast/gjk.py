@@ -91,7 +91,9 @@ def _dot(W, i, x, y, z):
 @njit(cache=True)
 def _triangle(W, a, b, c):
     """Closest point to the origin on triangle W[a] W[b] W[c] (Ericson 5.1.5) and the vertex mask
-    (1 = a, 2 = b, 4 = c) of the feature it lies on."""
+    (1 = a, 2 = b, 4 = c) of the feature it lies on. A degenerate triangle (repeated vertices, as GJK's
+    simplex can hold when two support points coincide) divides by nothing: its zero-length edges and
+    zero area fall back to a vertex."""
     abx, aby, abz = W[b, 0] - W[a, 0], W[b, 1] - W[a, 1], W[b, 2] - W[a, 2]
     acx, acy, acz = W[c, 0] - W[a, 0], W[c, 1] - W[a, 1], W[c, 2] - W[a, 2]
     d1, d2 = -_dot(W, a, abx, aby, abz), -_dot(W, a, acx, acy, acz)
@@ -102,21 +104,25 @@ def _triangle(W, a, b, c):
         return W[b, 0], W[b, 1], W[b, 2], 2
     vc = d1 * d4 - d3 * d2
     if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
-        t = d1 / (d1 - d3)
+        t = d1 / (d1 - d3) if d1 - d3 > 0.0 else 0.0  # a == b: the edge is the point a
         return W[a, 0] + t * abx, W[a, 1] + t * aby, W[a, 2] + t * abz, 3
     d5, d6 = -_dot(W, c, abx, aby, abz), -_dot(W, c, acx, acy, acz)
     if d6 >= 0.0 and d5 <= d6:
         return W[c, 0], W[c, 1], W[c, 2], 4
     vb = d5 * d2 - d1 * d6
     if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
-        t = d2 / (d2 - d6)
+        t = d2 / (d2 - d6) if d2 - d6 > 0.0 else 0.0
         return W[a, 0] + t * acx, W[a, 1] + t * acy, W[a, 2] + t * acz, 5
     va = d3 * d6 - d5 * d4
     if va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
-        t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        span = (d4 - d3) + (d5 - d6)
+        t = (d4 - d3) / span if span > 0.0 else 0.0
         return (W[b, 0] + t * (W[c, 0] - W[b, 0]), W[b, 1] + t * (W[c, 1] - W[b, 1]),
                 W[b, 2] + t * (W[c, 2] - W[b, 2]), 6)
-    denom = 1.0 / (va + vb + vc)
+    area = va + vb + vc
+    if not area > 0.0:  # a flat triangle (repeated support points): its vertex a
+        return W[a, 0], W[a, 1], W[a, 2], 1
+    denom = 1.0 / area
     v, w = vb * denom, vc * denom
     return W[a, 0] + abx * v + acx * w, W[a, 1] + aby * v + acy * w, W[a, 2] + abz * v + acz * w, 7
 
