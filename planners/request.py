@@ -104,6 +104,10 @@ class PlanRequest:
         )
 
 
+#: The longest planning time limit (s) accepted: a week (OMPL's clock overflows far beyond it).
+MAX_TIME_LIMIT = 7 * 24 * 3600.0
+
+
 def make_request(checker, start, goal=None, *, planner: str = "RRTConnect", time_limit: float = 5.0,
                  seed: int | None = None, simplify: bool | str = True, min_states: int = 20,
                  resolution: float = PLANNING_RESOLUTION,
@@ -115,6 +119,9 @@ def make_request(checker, start, goal=None, *, planner: str = "RRTConnect", time
     same robot (``verifier_for`` turns ``plan``'s other choices into one)."""
     name = check_planner_name(planner)
     time_limit = _positive("time_limit", time_limit, "seconds")
+    if time_limit > MAX_TIME_LIMIT:
+        # OMPL adds the limit to the clock's time point, which overflows: it would time out at once
+        raise ValueError(f"time_limit must be at most {MAX_TIME_LIMIT:g} s (a week), got {time_limit:g}")
     resolution = _positive("resolution", resolution, "radians")
     verify_resolution = _positive("verify_resolution", verify_resolution, "radians")
     if isinstance(min_states, bool) or not isinstance(min_states, (int, np.integer)) or min_states < 2:

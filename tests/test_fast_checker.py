@@ -397,3 +397,16 @@ def test_gjk_triangle_step_survives_a_degenerate_simplex():
     assert np.isfinite([x, y, z]).all() and (x, y, z) == (1.0, 0.0, 0.0) and mask == 3
     W[2] = (1.0, 0.0, 0.0)  # all three equal: no area
     assert _triangle(W, 0, 1, 2)[:3] == (1.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("backend", ["fast", "bullet"])
+def test_a_motion_resolution_that_asks_for_billions_of_states_is_refused(backend):
+    # hostile report: motion_valid(resolution=1e-12) filled 24 GB / ran for hours instead of saying so
+    from envs import make_checker
+
+    with make_checker("irb140", None, backend=backend) as checker:
+        with pytest.raises(ValueError, match="would check 5e\\+11 states"):
+            checker.motion_valid(np.zeros(6), np.r_[0.5, np.zeros(5)], 1e-12)
+        with pytest.raises(ValueError, match="resolution must be a positive number"):
+            checker.motion_valid(np.zeros(6), np.r_[0.5, np.zeros(5)], float("nan"))
+        assert checker.motion_valid(np.zeros(6), np.r_[0.5, np.zeros(5)], 1e-3)

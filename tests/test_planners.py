@@ -11,6 +11,7 @@ import textwrap
 import numpy as np
 import pytest
 
+import envs
 import planners
 import scenes
 from planners import InvalidQuery, PlannerParamError, UnknownPlanner, plan
@@ -286,3 +287,10 @@ def test_a_smoothed_path_that_fails_the_dense_check_is_never_returned(make_world
     assert r.simplified.endswith("(smoothing rejected)") and "failed the dense re-check" in r.notes[0]
     assert r.states_after_simplify == calls[1]
     assert_good_path(world, r, THESIS_START, THESIS_GOAL)
+
+
+def test_a_time_limit_beyond_a_week_is_refused_not_a_timeout():
+    # hostile report M3: --time 1e30 overflowed OMPL's clock and reported 'Timeout' at once
+    with envs.make_checker("irb140", "benchmark", backend="fast") as checker:
+        with pytest.raises(ValueError, match="time_limit must be at most 604800 s"):
+            planners.plan(checker, np.zeros(6), np.full(6, 0.1), time_limit=1e30)

@@ -168,3 +168,10 @@ def test_payload_adds_its_gravity_torque(q_deg):
     assert abs(extra[1]) == pytest.approx(6.0 * 9.81 * lever, rel=1e-3)
     with pytest.raises(ValueError, match="payload mass"):
         robot.with_payload(-1.0)
+
+
+@pytest.mark.parametrize("offset", [(float("nan"), 0.0, 0.0), (0.0, float("inf"), 0.0), (0.0, 0.0), (0.0, 0.0, 1e9), "up"])
+def test_a_payload_offset_that_is_not_three_finite_metres_is_refused(offset):
+    # hostile report F7: a NaN offset was accepted and the inverse dynamics returned NaN
+    with pytest.raises(ValueError, match="payload offset must be three finite numbers of m"):
+        Robot.load("irb140").with_payload(1.0, offset)

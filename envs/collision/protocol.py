@@ -19,6 +19,7 @@ Adding a backend: implement these members (a class need not inherit from anythin
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
@@ -58,6 +59,26 @@ class Abilities:
     batch_checks: bool = False
     motion_batches: bool = False
     verify_with: str | None = None
+
+
+#: The most states one ``motion_valid`` call may check (a resolution so fine that it asks for more is
+#: refused rather than left to fill memory or run for hours).
+MAX_MOTION_STATES = 10_000_000
+
+
+def motion_steps(q0: np.ndarray, q1: np.ndarray, resolution) -> int:
+    """Segments of ``motion_valid``'s q0 -> q1 ((n,) rad) at ``resolution`` rad per joint: at least 1.
+    Raises ValueError for a resolution that is not a positive finite number, or one that would ask for
+    more than ``MAX_MOTION_STATES`` states."""
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, float, np.floating, np.integer)) or not (
+            math.isfinite(resolution) and resolution > 0):
+        raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
+    span = float(np.max(np.abs(np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float))))
+    steps = max(1, math.ceil(span / resolution)) if math.isfinite(span) else 1
+    if steps > MAX_MOTION_STATES:
+        raise ValueError(f"resolution {resolution:g} rad would check {steps:.3g} states on this motion of "
+                         f"{span:g} rad; at most {MAX_MOTION_STATES:,} are allowed")
+    return steps
 
 
 def limit_bounds(lower, upper) -> tuple[np.ndarray, np.ndarray]:

@@ -324,13 +324,19 @@ class Robot:
         the parallel-axis theorem. ``mass = 0`` returns the robot unchanged."""
         if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass >= 0):
             raise ValueError(f"payload mass must be a non-negative number of kg, got {mass!r}")
+        try:
+            offset_m = np.asarray(offset, dtype=float)
+        except (TypeError, ValueError):
+            offset_m = np.full(1, np.nan)
+        if offset_m.shape != (3,) or not np.all(np.isfinite(offset_m)) or np.max(np.abs(offset_m)) > 10.0:
+            raise ValueError(f"payload offset must be three finite numbers of m (within 10 m of the flange), got {offset!r}")
         if mass == 0:
             return self
         if self.tree is not None:
             raise ValueError(f"robot {self.name!r} comes from a URDF: add a payload to its URDF instead")
         last = self.dof - 1
         flange_in_link = dh(0.0, self.d[last], self.a[last], self.alpha[last])
-        point = (flange_in_link @ np.array([*offset, 1.0]))[:3]
+        point = (flange_in_link @ np.array([*offset_m, 1.0]))[:3]
         link = self.links[-1]
         total = link.mass + mass
         com = (link.mass * link.com + mass * point) / total

@@ -23,7 +23,7 @@ import numpy as np
 from envs.collision.bullet.client import pybullet as p
 from envs.collision.bullet.bodies import body_key as _body_key
 from envs.collision.bullet.bodies import make_bodies
-from envs.collision.protocol import MOTION_RESOLUTION, Abilities, bisection_order, limit_bounds
+from envs.collision.protocol import MOTION_RESOLUTION, Abilities, bisection_order, limit_bounds, motion_steps
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
 from envs.collision.errors import WorldClosedError
 from envs.robot import Robot
@@ -278,9 +278,7 @@ class World:
         """Whether the straight joint-space segment q0 -> q1 is valid, checked at configurations at most
         ``resolution`` rad apart on every joint (both ends included)."""
         a, b = self._as_q(q0), self._as_q(q1)
-        if not (resolution > 0 and math.isfinite(resolution)):
-            raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
-        steps = max(1, int(math.ceil(float(np.max(np.abs(b - a))) / resolution)))
+        steps = motion_steps(a, b, resolution)
         for t in bisection_order(steps):
             if not self.is_valid_unchecked((a + (b - a) * (t / steps)).tolist()):
                 return False

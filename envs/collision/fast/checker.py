@@ -26,7 +26,7 @@ import math
 import numba
 import numpy as np
 
-from envs.collision.protocol import MOTION_RESOLUTION, Abilities
+from envs.collision.protocol import MOTION_RESOLUTION, Abilities, motion_steps
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
 from envs.collision.fast import kernels
 from envs.collision.fast.gjk import HULL, collides, gjk
@@ -177,8 +177,7 @@ class FastChecker:
         ``World.motion_valid``, in a raked order (a comb over the whole edge, finer each round), so a
         collision anywhere on the edge is found after few checks."""
         a, b = self._array(q0), self._array(q1)
-        if not (isinstance(resolution, (int, float, np.floating)) and resolution > 0 and math.isfinite(resolution)):
-            raise ValueError(f"resolution must be a positive number of radians, got {resolution!r}")
+        motion_steps(a, b, resolution)  # a resolution that is no number, or far too fine, is refused
         valid, count = kernels.check_segment(a, b, float(resolution), *self._args)
         if count < 0:  # NaN or infinity: raise World's error for the first bad end
             as_configuration(a, self._n)
