@@ -159,6 +159,14 @@ def load_problem_set(folder: str | os.PathLike, limit: int | None = None) -> Pro
     problems = []
     for file, text in texts[:limit]:
         record = yaml.safe_load(text)
+        missing = [key for key in ("scene", "start", "goal", "family", "seed", "index")
+                   if not isinstance(record, dict) or key not in record]
+        if missing:
+            raise ProblemSetError(f"{file}: not a problem record: no {', '.join(missing)}")
         scene = moveit.parse(record["scene"], str(file))
-        problems.append(StoredProblem(record, scene, np.array(record["start"], float), np.array(record["goal"], float)))
+        try:
+            start, goal = np.array(record["start"], float), np.array(record["goal"], float)
+        except (TypeError, ValueError):
+            raise ProblemSetError(f"{file}: start and goal must be lists of joint angles (rad)") from None
+        problems.append(StoredProblem(record, scene, start, goal))
     return ProblemSet(folder, manifest, problems)

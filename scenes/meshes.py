@@ -49,7 +49,11 @@ def read_raw(path: str | os.PathLike, scale: float = 1.0) -> Mesh:
         triangles.append(values)
     if not triangles:
         raise SceneFileError(f"{path}: no triangles in the file")
-    return mesh_from_triangles(np.array(triangles).reshape(-1, 3, 3) * scale)
+    corners = np.array(triangles).reshape(-1, 3, 3) * scale
+    areas = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1) / 2.0
+    if not np.any(areas > 1e-12):  # m^2: every triangle is a point or a line
+        raise SceneFileError(f"{path}: no triangle of the file has an area (each has coinciding or collinear corners)")
+    return mesh_from_triangles(corners)
 
 
 def read_mesh_file(path: str | os.PathLike, scale: float = 1.0) -> Mesh:

@@ -181,3 +181,29 @@ def test_queries_start_goes_from_one_can_to_another(robot, world):
         assert np.all(np.abs(dp) <= 0.01 + 1e-9) and np.all(np.abs(dr) <= 0.01 + 1e-9)
     with pytest.raises(ValueError, match=r"start must be one of ready, queries"):
         ProblemSpec.for_family("box", start="home")
+
+
+def test_a_record_without_its_start_is_one_sentence_even_with_a_recomputed_hash(tmp_path, robot, world):
+    # hostile report C10: a record without "start:" (hash recomputed by hand) raised KeyError: 'start'
+    import hashlib
+
+    import yaml
+
+    from planners.problem_files import _manifest_fields
+
+    spec = ProblemSpec.for_family("table_under_pick")
+    problems, skipped = generate(spec, robot, world, 1, seed=11)
+    write_problem_set(tmp_path / "s", problems, skipped, spec, 11, 1, robot.name)
+    manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())
+    name = manifest["problems"][0]
+    record = yaml.safe_load((tmp_path / "s" / name).read_text())
+    del record["start"]
+    text = yaml.safe_dump(record)
+    (tmp_path / "s" / name).write_text(text)
+    digest = hashlib.sha256()
+    digest.update(name.encode())
+    digest.update(text.encode())
+    manifest["hash"] = _manifest_fields(digest, manifest)
+    (tmp_path / "s" / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ProblemSetError, match=rf"{name}: not a problem record: no start"):
+        load_problem_set(tmp_path / "s")

@@ -168,3 +168,14 @@ def test_random_scene_rejects_bad_arguments():
 @pytest.mark.parametrize("family", ["table", "conveyor", "shelf", "pillars"])
 def test_random_scenes_are_never_just_a_floor(family):
     assert min(len(scenes.random_scene(family, seed)) for seed in range(200)) > 2
+
+
+def test_a_raw_mesh_without_any_triangle_area_is_refused(tmp_path):
+    # hostile report F8: a triangle with three equal corners was accepted as an obstacle of no volume
+    flat = tmp_path / "flat.raw"
+    flat.write_text("1 1 1 1 1 1 1 1 1\n0 0 0 1 0 0 2 0 0\n")
+    with pytest.raises(scenes.SceneFileError, match="flat.raw: no triangle of the file has an area"):
+        scenes.read_raw(flat)
+    ok = tmp_path / "ok.raw"  # one degenerate triangle beside a real one is a mesh like many CAD exports
+    ok.write_text("1 1 1 1 1 1 1 1 1\n0 0 0 1 0 0 0 1 0\n")
+    assert len(scenes.read_raw(ok).faces) >= 1
