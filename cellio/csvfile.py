@@ -74,6 +74,9 @@ def read_csv(path: PathLike, expected: str = "q1,q2,...") -> CsvTable:
     if not lines or not lines[0].strip():
         raise CsvFileError(f"{name}, line 1: empty, expected a header such as {expected}")
     header = [c.strip() for c in lines[0].split(",")]
+    if all(_is_number(c) for c in header):
+        raise CsvFileError(f"{name}, line 1: numbers where the header belongs; the first line must name the "
+                           f"columns, e.g. {expected}")
     seen: set[str] = set()
     for col in header:
         if not col:
@@ -117,3 +120,11 @@ def write_csv(path: PathLike, header: list[str], data: np.ndarray) -> str:
     buf.write(",".join(header) + "\n")
     np.savetxt(buf, data, delimiter=",", fmt="%.17g")
     return atomic_write_text(path, buf.getvalue(), encoding="ascii")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

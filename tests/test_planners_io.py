@@ -102,3 +102,13 @@ def test_atomic_write_leaves_nothing_on_error(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["out.csv"]
     with pytest.raises(FileFormatError, match="does not exist"):
         write_path_csv(tmp_path / "missing" / "p.csv", np.zeros((2, 6)))
+
+
+def test_a_path_csv_without_its_header_says_so(tmp_path):
+    # hostile report M5: a headerless path CSV said "line 1: column '0' appears twice"
+    from planners.io import read_path_csv
+
+    path = tmp_path / "p.csv"
+    path.write_text("0,0,0,0,0,0\n0.1,0,0,0,0,0\n")
+    with pytest.raises(ValueError, match="p.csv, line 1: numbers where the header belongs"):
+        read_path_csv(path, n=6)
