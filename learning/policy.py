@@ -76,6 +76,8 @@ class Policy:
 
     def __init__(self, path: str | os.PathLike, robot: Robot):
         path = Path(path)
+        if path.is_dir():
+            raise PolicyFileError(f"{path}: is a folder, not a policy file (give the model's .zip)")
         if not path.is_file():
             raise PolicyFileError(f"{path}: policy file does not exist")
         if not zipfile.is_zipfile(path):

@@ -70,6 +70,8 @@ def load(name_or_path: str | os.PathLike) -> Scene:
         return Scene(name=Path(text).stem, objects=(floor(), obj), source=text)
     if suffix == ".toml" or os.sep in text or os.path.exists(text):
         path = Path(text)
+        if path.is_dir():
+            raise SceneFileError(f"{text}: is a folder, not a scene file")
         if not path.is_file():
             raise SceneFileError(f"{text}: scene file does not exist")
     else:

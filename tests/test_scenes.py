@@ -179,3 +179,16 @@ def test_a_raw_mesh_without_any_triangle_area_is_refused(tmp_path):
     ok = tmp_path / "ok.raw"  # one degenerate triangle beside a real one is a mesh like many CAD exports
     ok.write_text("1 1 1 1 1 1 1 1 1\n0 0 0 1 0 0 0 1 0\n")
     assert len(scenes.read_raw(ok).faces) >= 1
+
+
+def test_a_folder_given_as_a_scene_robot_or_policy_file_says_it_is_a_folder(tmp_path):
+    # hostile report M4: a folder was reported as a file that "does not exist"
+    from envs import Robot
+    from learning.policy import Policy, PolicyFileError
+
+    with pytest.raises(scenes.SceneFileError, match="is a folder, not a scene file"):
+        scenes.load(str(tmp_path))
+    with pytest.raises(ValueError, match="is a folder, not a robot file"):
+        Robot.load(str(tmp_path))
+    with pytest.raises(PolicyFileError, match="is a folder, not a policy file"):
+        Policy(tmp_path, Robot.load("irb140"))

@@ -38,6 +38,8 @@ def _resolve(name_or_path: str | os.PathLike) -> Path:
     text = os.fspath(name_or_path)
     if text.endswith(".toml") or os.sep in text or os.path.exists(text):
         path = Path(text)
+        if path.is_dir():
+            raise RobotFileError(f"{text}: is a folder, not a robot file (.toml or .urdf)")
         if not path.is_file():
             raise FileNotFoundError(f"robot file {text!r} does not exist")
         return path
