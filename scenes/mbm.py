@@ -32,7 +32,7 @@ import numpy as np
 
 from scenes.errors import SceneFileError
 from scenes.model import Scene, SceneObject, quaternion_from_rpy, quaternion_matrix
-from scenes.moveit import quaternion_from_matrix
+from scenes.moveit import quaternion_from_matrix, read_utf8
 
 DISTRIBUTIONS = ("uniform", "normal")
 
@@ -92,7 +92,7 @@ def _load_yaml(path: Path):
     import yaml
 
     try:
-        return yaml.safe_load(path.read_text())
+        return yaml.safe_load(read_utf8(path))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f", line {mark.line + 1}" if mark is not None else ""

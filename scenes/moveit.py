@@ -53,7 +53,7 @@ def read(path: str | os.PathLike) -> Scene:
     if not path.is_file():
         raise SceneFileError(f"{path}: scene file does not exist")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(read_utf8(path))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f", line {mark.line + 1}" if mark is not None else ""
@@ -275,3 +275,11 @@ def dump(scene: Scene, frame_id: str = "base_link") -> str:
     import yaml
 
     return yaml.safe_dump(to_message(scene, frame_id), sort_keys=False, default_flow_style=None, width=120)
+
+
+def read_utf8(path: Path) -> str:
+    """The text of ``path``; a file that is not UTF-8 text (binary) is one sentence naming it."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise SceneFileError(f"{path}: not a YAML file (not UTF-8 text)") from None

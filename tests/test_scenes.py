@@ -192,3 +192,19 @@ def test_a_folder_given_as_a_scene_robot_or_policy_file_says_it_is_a_folder(tmp_
         Robot.load(str(tmp_path))
     with pytest.raises(PolicyFileError, match="is a folder, not a policy file"):
         Policy(tmp_path, Robot.load("irb140"))
+
+
+def test_a_binary_yaml_scene_mbm_file_or_robot_file_is_named(tmp_path):
+    # hostile report M1 (the YAML and robot-file cases): a binary file gave a bare UnicodeDecodeError
+    from envs import Robot
+    from scenes import mbm
+
+    blob = bytes(range(128, 256)) * 2
+    (tmp_path / "s.yaml").write_bytes(blob)
+    (tmp_path / "r.toml").write_bytes(blob)
+    with pytest.raises(scenes.SceneFileError, match="s.yaml: not a YAML file"):
+        scenes.load(str(tmp_path / "s.yaml"))
+    with pytest.raises(scenes.SceneFileError, match="s.yaml: not a YAML file"):
+        mbm.read_queries(tmp_path / "s.yaml")
+    with pytest.raises(ValueError, match="r.toml: not a robot file"):
+        Robot.load(str(tmp_path / "r.toml"))

@@ -25,6 +25,8 @@ def read_robot_file(name_or_path: str | os.PathLike) -> dict:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise RobotFileError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise RobotFileError(f"{path}: not a robot file (not UTF-8 text)") from None
     return _parse(data, str(path))
 
 
