@@ -29,6 +29,7 @@ from learning.cvae import LearnedSampler, MixedSampler
 from learning.policy import Policy, Rollout, RolloutSampler
 from learning.problems import Problem, make_problem, scene_seed
 from planners import Plan, plan
+from planners.errors import InvalidQuery
 from planners.postprocess import length as path_length
 
 CLASSICAL = ("PRM", "BKPIECE1", "RRTConnect", "BITstar")
@@ -211,7 +212,11 @@ def run_methods(world, problems: list, table: dict[str, Method], time_limit: flo
         world.set_scene(scene_of(problem))
         for name, run in table.items():
             checks0, t0 = world.checks, time.perf_counter()
-            result, note = run(world, problem, k + 1, time_limit)
+            try:
+                result, note = run(world, problem, k + 1, time_limit)
+            except InvalidQuery as exc:  # name the problem, not only its configuration
+                where = getattr(problem, "source", "") or f"problem {k}"
+                raise InvalidQuery(exc.which, f"{where}: {exc}") from None
             seconds = time.perf_counter() - t0
             outcomes[name].append(Outcome(
                 method=name, problem=k, solved=bool(result.solved), seconds=seconds,

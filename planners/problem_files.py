@@ -102,12 +102,14 @@ def write_problem_set(out: str | os.PathLike, problems: list[Problem], skipped: 
 
 @dataclass
 class StoredProblem:
-    """A problem read back: its record (see ``problem_record``), the scene, start and goal (rad)."""
+    """A problem read back: its record (see ``problem_record``), the scene, start and goal (rad), and
+    the file it came from."""
 
     record: dict
     scene: object
     start: np.ndarray
     goal: np.ndarray
+    source: str = ""  # the problem's file
 
     @property
     def family(self) -> str:
@@ -168,5 +170,5 @@ def load_problem_set(folder: str | os.PathLike, limit: int | None = None) -> Pro
             start, goal = np.array(record["start"], float), np.array(record["goal"], float)
         except (TypeError, ValueError):
             raise ProblemSetError(f"{file}: start and goal must be lists of joint angles (rad)") from None
-        problems.append(StoredProblem(record, scene, start, goal))
+        problems.append(StoredProblem(record, scene, start, goal, str(file)))
     return ProblemSet(folder, manifest, problems)

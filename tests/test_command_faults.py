@@ -386,3 +386,12 @@ def test_ctrl_c_in_train_policy_before_its_first_evaluation_saves_the_model_and_
     assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
     assert last_lines(out)[-1].startswith("interrupted: trained PPO") and "not evaluated yet" in out
     assert (tmp_path / "tp" / "model.zip").is_file() and not (tmp_path / "tp" / "learning_curve.png").exists()
+
+
+def test_make_problems_with_a_scene_alone_names_what_is_missing(tmp_path):
+    # hostile report M9: --scene X.yaml alone said "family 'X' is not one of ..." (a family guessed from the name)
+    (tmp_path / "X.yaml").write_text("name: X\n")
+    r = cellplan("make-problems", "--scene", tmp_path / "X.yaml", "--problems", "1", "--seed", "0", "--out", tmp_path / "out",
+                 cwd=tmp_path)
+    one_sentence(r, "without --family, give --scene, --variation and --queries (missing --variation, --queries)")
+    assert not (tmp_path / "out").exists()

@@ -44,9 +44,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.problems < 1 or args.seed < 0:
         fail("--problems must be at least 1 and --seed non-negative")
     out_dir_or_fail(args.out, "--out")
-    family = args.family or (Path(args.scene).stem if args.scene else None)
-    if family is None:
-        fail("give --family, or --scene, --variation and --queries")
+    if args.family is None:
+        missing = [flag for flag, given in (("--scene", args.scene), ("--variation", args.variation),
+                                            ("--queries", args.queries)) if not given]
+        if missing:
+            fail(f"without --family, give --scene, --variation and --queries (missing {', '.join(missing)}); "
+                 f"or --family, one of {', '.join(mbm.FAMILIES)}")
+    family = args.family or Path(args.scene).stem
     try:
         placement = parse_placement(args.placement) if args.placement else None
         spec = ProblemSpec.for_family(family, placement, args.scene, args.variation, args.queries, args.start)
