@@ -175,11 +175,18 @@ def build_model(settings: TrainSettings, venv, hyper: dict, reward: str, max_epi
     return cls(policy, venv, policy_kwargs=policy_kwargs, seed=settings.seed, verbose=0, **hyper, **extra)
 
 
+#: The files a training writes into its folder (what ``train`` refuses to mix with a new training's).
+TRAINING_FILES = ("config.json", "model.zip", "best_model.zip", "evaluations.csv", "learning_curve.png")
+
+
 def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progress_bar: bool = False) -> dict:
     """Train as ``settings`` say and write the training folder ``out`` (see the module docstring).
     Returns the ``config.json`` content. Ctrl-C (or SIGTERM) stops training and saves what there is."""
     settings = settings.checked()
     out = Path(out)
+    earlier = sorted(name for name in TRAINING_FILES if (out / name).exists())
+    if earlier:  # their best model and curve would stay beside a config that no longer describes them
+        raise TrainingError(f"{out}: holds an earlier training ({', '.join(earlier)}); train into a new or empty folder")
     env_kwargs, episode_steps = resolve_env(settings.env_id, settings.env_kwargs, settings.max_episode_steps)
     probe = make_env(settings.env_id, env_kwargs, episode_steps)  # bad arguments fail here, before any output
     is_dict = hasattr(probe.unwrapped, "compute_reward")

@@ -395,3 +395,15 @@ def test_make_problems_with_a_scene_alone_names_what_is_missing(tmp_path):
                  cwd=tmp_path)
     one_sentence(r, "without --family, give --scene, --variation and --queries (missing --variation, --queries)")
     assert not (tmp_path / "out").exists()
+
+
+def test_train_policy_into_an_earlier_training_folder_is_refused(tmp_path):
+    # hostile report C4: a new training beside an old one's best_model.zip left a folder whose model
+    # and config disagreed (evaluate-policy then failed with a TypeError)
+    (tmp_path / "tpx").mkdir()
+    (tmp_path / "tpx" / "best_model.zip").write_bytes(b"old")
+    (tmp_path / "tpx" / "config.json").write_text("{}")
+    r = cellplan("train-policy", "--algo", "ppo", "--env-id", "cellplan/IRB140ReachFlat-v1", "--steps", "64",
+                 "--out", tmp_path / "tpx", cwd=tmp_path)
+    one_sentence(r, "holds an earlier training (best_model.zip, config.json)")
+    assert sorted(os.listdir(tmp_path / "tpx")) == ["best_model.zip", "config.json"]

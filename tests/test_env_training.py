@@ -245,3 +245,13 @@ def test_the_batched_env_gets_one_gradient_step_per_transition_and_short_ppo_rol
     assert (ppo["n_steps"], ppo["batch_size"]) == (128, 1024)
     with pytest.raises(ValueError, match="unknown vec 'gpu'; one of dummy, subproc, batched"):
         TrainSettings(algo="sac", steps=10, vec="gpu").checked()
+
+
+def test_evaluate_policy_on_an_env_the_model_was_not_made_for_is_one_sentence(pillars_policy, tmp_path):
+    # hostile report M7: a model for another env gave SB3's raw "Observation spaces do not match"
+    r = subprocess.run([sys.executable, "-m", "cellplan", "evaluate-policy", "--model", str(pillars_policy), "--env-id",
+                        "cellplan/IRB140Reach-v1", "--episodes", "1", "--seed", "0", "--json", str(tmp_path / "e.json")],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode == 1 and "Traceback" not in r.stderr and len(lines) == 1, r.stderr[-2000:]
+    assert f"{pillars_policy}: the model observes" in lines[0] and not (tmp_path / "e.json").exists()
