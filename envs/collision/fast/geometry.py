@@ -99,6 +99,22 @@ class SceneGeometry:
     names: tuple[str, ...]
 
 
+def _primitive(shape) -> tuple[int, float, np.ndarray, float]:
+    """(core kind, radius m, dims (3,) m, bounding radius m) of a box, sphere, capsule or cylinder, exact:
+    the file's own solid, with no margin (see ``KIND_*``)."""
+    if shape.kind == "box":
+        dm = np.asarray(shape.dims, dtype=float) / 2.0
+        return KIND_BOX, 0.0, dm, float(np.linalg.norm(dm))
+    if shape.kind == "sphere":
+        r = float(shape.dims[0])
+        return KIND_POINT, r, np.zeros(3), r
+    if shape.kind == "capsule":
+        r = float(shape.dims[0])
+        return KIND_SEGMENT, r, np.array([shape.dims[1] / 2.0, 0.0, 0.0]), r + shape.dims[1] / 2.0
+    dm = np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0])  # cylinder
+    return KIND_CYLINDER, 0.0, dm, float(np.hypot(dm[0], dm[1]))
+
+
 def robot_geometry(robot: Robot) -> RobotGeometry:
     """The arrays of ``robot``'s kinematics and collision shapes (see ``RobotGeometry``)."""
     if robot.tree is not None:
@@ -107,18 +123,7 @@ def robot_geometry(robot: Robot) -> RobotGeometry:
     for i, lk in enumerate(robot.links):
         for shape in lk.shapes:
             pose = np.asarray(shape.pose, dtype=float)
-            if shape.kind == "box":
-                k, r, dm = KIND_BOX, 0.0, np.asarray(shape.dims, dtype=float) / 2.0
-                b = float(np.linalg.norm(dm))
-            elif shape.kind == "sphere":
-                k, r, dm = KIND_POINT, float(shape.dims[0]), np.zeros(3)
-                b = r
-            elif shape.kind == "capsule":
-                k, r, dm = KIND_SEGMENT, float(shape.dims[0]), np.array([shape.dims[1] / 2.0, 0.0, 0.0])
-                b = r + dm[0]
-            else:  # cylinder
-                k, r, dm = KIND_CYLINDER, 0.0, np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0])
-                b = float(np.hypot(dm[0], dm[1]))
+            k, r, dm, b = _primitive(shape)
             link.append(i)
             kind.append(k)
             radius.append(r)
@@ -167,18 +172,8 @@ def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
                 b = float(np.max(np.linalg.norm(hull, axis=1))) + r
                 verts.append(hull)
                 total += len(hull)
-            elif shape.kind == "box":
-                k, r, dm = KIND_BOX, 0.0, np.asarray(shape.dims, dtype=float) / 2.0
-                b = float(np.linalg.norm(dm))
-            elif shape.kind == "sphere":
-                k, r, dm, b = KIND_POINT, float(shape.dims[0]), np.zeros(3), float(shape.dims[0])
-            elif shape.kind == "capsule":
-                k, r, dm = KIND_SEGMENT, float(shape.dims[0]), np.array([shape.dims[1] / 2.0, 0.0, 0.0])
-                b = r + dm[0]
-            else:  # cylinder
-                k, r = KIND_CYLINDER, 0.0
-                dm = np.array([shape.dims[0], shape.dims[1] / 2.0, 0.0])
-                b = float(np.hypot(dm[0], dm[1]))
+            else:
+                k, r, dm, b = _primitive(shape)
             link.append(i)
             kind.append(k)
             radius.append(r)
