@@ -183,8 +183,9 @@ def test_queries_start_goes_from_one_can_to_another(robot, world):
         ProblemSpec.for_family("box", start="home")
 
 
-def test_a_record_without_its_start_is_one_sentence_even_with_a_recomputed_hash(tmp_path, robot, world):
-    # hostile report C10: a record without "start:" (hash recomputed by hand) raised KeyError: 'start'
+def _one_problem_set_edited(folder, robot, world, edit) -> str:
+    """A one-problem table_under_pick set in ``folder`` whose record ``edit(record, problems)`` changed,
+    with the manifest's hash recomputed as a user editing it by hand would; returns the problem file's name."""
     import hashlib
 
     import yaml
@@ -193,48 +194,39 @@ def test_a_record_without_its_start_is_one_sentence_even_with_a_recomputed_hash(
 
     spec = ProblemSpec.for_family("table_under_pick")
     problems, skipped = generate(spec, robot, world, 1, seed=11)
-    write_problem_set(tmp_path / "s", problems, skipped, spec, 11, 1, robot.name)
-    manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())
+    write_problem_set(folder, problems, skipped, spec, 11, 1, robot.name)
+    manifest = json.loads((folder / "manifest.json").read_text())
     name = manifest["problems"][0]
-    record = yaml.safe_load((tmp_path / "s" / name).read_text())
-    del record["start"]
+    record = yaml.safe_load((folder / name).read_text())
+    edit(record, problems)
     text = yaml.safe_dump(record)
-    (tmp_path / "s" / name).write_text(text)
+    (folder / name).write_text(text)
     digest = hashlib.sha256()
     digest.update(name.encode())
     digest.update(text.encode())
     manifest["hash"] = _manifest_fields(digest, manifest)
-    (tmp_path / "s" / "manifest.json").write_text(json.dumps(manifest))
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    return name
+
+
+def test_a_record_without_its_start_is_one_sentence_even_with_a_recomputed_hash(tmp_path, robot, world):
+    # hostile report C10: a record without "start:" (hash recomputed by hand) raised KeyError: 'start'
+    name = _one_problem_set_edited(tmp_path / "s", robot, world, lambda record, problems: record.pop("start"))
     with pytest.raises(ProblemSetError, match=rf"{name}: not a problem record: no start"):
         load_problem_set(tmp_path / "s")
 
 
 def test_compare_on_a_set_whose_start_collides_names_the_problem_file(tmp_path, robot, world):
     # hostile report M6: "start configuration is invalid: ..." without naming the problem file
-    import hashlib
     import subprocess
     import sys
 
-    import yaml
+    def colliding_start(record, problems):
+        world.set_scene(problems[0].scene)
+        rng = np.random.default_rng(0)
+        record["start"] = next(q for q in rng.uniform(robot.lower, robot.upper, (500, 6)) if not world.is_valid(q)).tolist()
 
-    from planners.problem_files import _manifest_fields
-
-    spec = ProblemSpec.for_family("table_under_pick")
-    problems, skipped = generate(spec, robot, world, 1, seed=11)
-    write_problem_set(tmp_path / "s", problems, skipped, spec, 11, 1, robot.name)
-    manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())
-    name = manifest["problems"][0]
-    record = yaml.safe_load((tmp_path / "s" / name).read_text())
-    world.set_scene(problems[0].scene)
-    rng = np.random.default_rng(0)
-    record["start"] = next(q for q in rng.uniform(robot.lower, robot.upper, (500, 6)) if not world.is_valid(q)).tolist()
-    text = yaml.safe_dump(record)
-    (tmp_path / "s" / name).write_text(text)
-    digest = hashlib.sha256()
-    digest.update(name.encode())
-    digest.update(text.encode())
-    manifest["hash"] = _manifest_fields(digest, manifest)
-    (tmp_path / "s" / "manifest.json").write_text(json.dumps(manifest))
+    name = _one_problem_set_edited(tmp_path / "s", robot, world, colliding_start)
     r = subprocess.run([sys.executable, "-m", "cellplan", "compare", "--problem-set", str(tmp_path / "s"), "--problems", "1",
                         "--time", "0.5", "--json", str(tmp_path / "c.json")], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr[-2000:]
