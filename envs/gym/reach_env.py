@@ -29,6 +29,11 @@ from scenes import Scene
 #: The keywords ``reach_parts`` hands to ``ReachTask`` (its constructor's, less the robot).
 TASK_KEYWORDS = tuple(name for name in inspect.signature(ReachTask).parameters if name != "robot")
 
+#: The step rules ``reach_parts`` hands to ``ArmEnv`` (its keyword-only arguments but ``cells``), with
+#: ``ArmEnv``'s own defaults: they are written there alone.
+RULE_DEFAULTS = {name: p.default for name, p in inspect.signature(ArmEnv.__init__).parameters.items()
+                 if p.kind is p.KEYWORD_ONLY and name != "cells"}
+
 
 def reach_parts(
     flat: bool = False,
@@ -43,46 +48,37 @@ def reach_parts(
     cartesian_step: float = 0.05,
     max_step: float | None = None,
     n_obstacles: int = 8,
-    dt: float = 0.05,
-    dynamic: bool = False,
-    limits: str = "refuse",
-    on_collision: str = "refuse",
-    step_resolution: float | None = None,
-    terminate_on_success: bool = True,
-    render_mode: str | None = None,
-    render_size: tuple[int, int] = (320, 240),
-    camera=None,
-    **task_options,
+    **options,
 ) -> dict:
     """The parts and rules of a reach env from its keyword arguments (documented on ``ArmReachEnv``),
     as the keyword arguments of ``ArmEnv``: ``checker``, ``task``, ``encoder``, ``actions``, ``cells`` and
-    the step rules. ``task_options`` go to ``ReachTask`` (``TASK_KEYWORDS``); any other name is a
+    the step rules. Of ``options``, the step rules (``RULE_KEYWORDS``: ``dt``, ``limits``, ...) go to
+    ``ArmEnv`` with its defaults and the rest to ``ReachTask`` (``TASK_KEYWORDS``); any other name is a
     ``TypeError`` naming it. Everything is checked before the checker is built."""
+    rules = {**RULE_DEFAULTS, **{k: v for k, v in options.items() if k in RULE_DEFAULTS}}
+    task_options = {k: v for k, v in options.items() if k not in RULE_DEFAULTS}
     unknown = sorted(set(task_options) - set(TASK_KEYWORDS))
     if unknown:
         raise TypeError(f"unknown reach env argument {unknown[0]!r}; the task takes {', '.join(TASK_KEYWORDS)}")
-    check_rules(on_collision, limits, dt, step_resolution, render_mode, render_size)
+    check_rules(rules["on_collision"], rules["limits"], rules["dt"], rules["step_resolution"],
+                rules["render_mode"], rules["render_size"])
     integer("n_obstacles", n_obstacles, 0)
     choice("action", action, ACTIONS)
     robot = robot if isinstance(robot, Robot) else Robot.load(robot)
     task = ReachTask(robot, **task_options)
     if action == "cartesian" and task.goal_mode != "position":
         raise ValueError("action='cartesian' moves the flange: it needs goal='position'")
-    if task.reward_mode == "sparse" and on_collision == "terminate":
+    if task.reward_mode == "sparse" and rules["on_collision"] == "terminate":
         raise ValueError(
             "reward='sparse' with on_collision='terminate' rewards crashing (an episode cut short collects "
             "fewer -1 rewards); use the dense reward or on_collision='refuse'"
         )
-    actions = _actions(robot, action, dt, max_step, cartesian_step)
-    encoder = ObservationEncoder(robot, n_obstacles, dynamic, flat, task.goal_dim, task.goal_bound, actions.dim)
+    actions = _actions(robot, action, rules["dt"], max_step, cartesian_step)
+    encoder = ObservationEncoder(robot, n_obstacles, rules["dynamic"], flat, task.goal_dim, task.goal_bound,
+                                 actions.dim)
     cells = scene_source(scene, family, robot.keep_out_boxes() if keep_out is None else keep_out)
     checker = make_checker(robot, cells.first, backend=backend, margin=margin)
-    return {
-        "checker": checker, "task": task, "encoder": encoder, "actions": actions, "cells": cells, "dt": dt,
-        "dynamic": dynamic, "limits": limits, "on_collision": on_collision, "step_resolution": step_resolution,
-        "terminate_on_success": terminate_on_success, "render_mode": render_mode, "render_size": render_size,
-        "camera": camera,
-    }
+    return {"checker": checker, "task": task, "encoder": encoder, "actions": actions, "cells": cells, **rules}
 
 
 def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: float) -> JointAction | CartesianAction:
