@@ -1,5 +1,6 @@
 """Shared fixtures: the default robot, worlds that are closed after each test, and the trained policies
-that several test files use (each trained once per session by scripts/train_policy.py, as a user would)."""
+that several test files use (each trained once per session by scripts/train_policy.py, as a user would);
+and how `make test` shares the tests between its two worker processes (pytest-xdist, `-n 2`)."""
 
 from __future__ import annotations
 
@@ -85,3 +86,27 @@ def pillars_policy(tmp_path_factory) -> Path:
     """The training folder of one tiny PPO run on cellplan/IRB140ReachFlat-v0 in random pillars cells
     (joint goals, flat observations, 40-step episodes), shared by the training and policy-seeding tests."""
     return train_policy(tmp_path_factory.mktemp("pillars") / "ppo", *PILLARS_PPO_ARGS)
+
+
+#: Test files that share the session's trained policies (``reach_policy``, ``pillars_policy``): one
+#: worker runs them all, so each policy is trained once per suite, not once per worker.
+TRAINED_POLICY_FILES = ("test_env_training.py", "test_learning.py", "test_policy_seeding.py")
+
+#: Files that run longest (seconds on one core, `--durations`), started first so that no long file
+#: is left for the end while the other worker idles: the README's blocks, then the trained policies.
+LONG_FILES_FIRST = ("test_readme.py", *TRAINED_POLICY_FILES)
+
+
+def _group(item: pytest.Item) -> str:
+    name = item.path.name
+    return "trained-policies" if name in TRAINED_POLICY_FILES else name
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist's ``--dist loadgroup``, keep each test file on one worker (its module
+    fixtures are built once) and the files of the trained policies together, longest files first.
+    Without xdist the order is the same, files unchanged within."""
+    rank = {name: k for k, name in enumerate(LONG_FILES_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: file order kept otherwise
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
