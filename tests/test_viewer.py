@@ -257,3 +257,24 @@ def test_recording_page_plays_without_python(viewer, tmp_path):
     shot = tmp_path / "rec.png"
     cdp_screenshot(Path(page).resolve().as_uri(), shot)
     assert_shows_the_scene(shot)
+
+
+def test_a_urdf_robot_is_drawn_with_its_mesh_links_as_the_checked_hulls():
+    """The Panda's links are meshes: each is drawn as the convex hull both backends check, in place
+    (its bounds are those of the hull's vertices posed in the link frame), not as a stand-in shape."""
+    from envs import Robot
+    from envs.show.viewer import link_meshes
+
+    panda = Robot.load("panda")
+    drawn = link_meshes(panda)
+    assert len(drawn) == len(panda.links)
+    meshes = 0
+    for link, mesh in zip(panda.links, drawn):
+        points = [np.asarray(s.vertices) @ s.pose[:3, :3].T + s.pose[:3, 3] for s in link.shapes if s.kind == "mesh"]
+        if not points or len(points) != len(link.shapes):
+            continue
+        meshes += 1
+        points = np.vstack(points)
+        assert np.allclose(mesh.bounds, [points.min(axis=0), points.max(axis=0)], atol=1e-9)
+        assert mesh.is_watertight and np.ptp(mesh.bounds, axis=0).max() < 0.5  # metres: a Panda link
+    assert meshes >= 7

@@ -78,8 +78,8 @@ def object_mesh(obj: SceneObject):
 
 
 def link_meshes(robot: Robot) -> list:
-    """One trimesh per link (0 = base) of the robot's collision shapes in the URDF link frame; None for
-    a link without shapes."""
+    """One trimesh per link (0 = base) of the robot's collision shapes in the URDF link frame (a URDF
+    mesh as its convex hull, as the backends check it); None for a link without shapes."""
     import trimesh
 
     out = []
@@ -92,8 +92,10 @@ def link_meshes(robot: Robot) -> list:
                 mesh = trimesh.creation.capsule(height=shape.dims[1], radius=shape.dims[0], count=[24, 24])
             elif shape.kind == "cylinder":
                 mesh = trimesh.creation.cylinder(radius=shape.dims[0], height=shape.dims[1], sections=32)
-            else:
+            elif shape.kind == "sphere":
                 mesh = trimesh.creation.icosphere(subdivisions=2, radius=shape.dims[0])
+            else:  # a URDF mesh: its convex hull, the solid both backends check
+                mesh = trimesh.convex.convex_hull(np.asarray(shape.vertices, dtype=float))
             mesh.apply_transform(np.asarray(shape.pose, dtype=float))
             parts.append(mesh)
         out.append(trimesh.util.concatenate(parts) if parts else None)
