@@ -42,6 +42,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("rollout-control", "rollout_control", "what a policy's rollout does on held-out problems, against controls"),
     ("survey-placements", "survey_placements", "valid problems of a MotionBenchMaker family per robot placement"),
     ("render-problem-sets", "render_problem_sets", "pictures of the MotionBenchMaker families with the robot"),
+    ("compare-models", "compare_models", "two collision models of one robot (the Panda's meshes, VAMP's spheres) on MBM problems"),
     ("check-agreement", "check_agreement", "agreement of the fast collision backend with PyBullet"),
     ("search-contract", "search_contract", "adversarial search of both backends' contact contracts at edges and corners"),
     ("bench-world", "bench_world", "collision-checking speed of both backends (make bench)"),
