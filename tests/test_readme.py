@@ -66,6 +66,7 @@ QUICK_SIZES = [
     ("--checker fast --param range=1.0 --limit 2 --out out/mbm_fast.json",
      "--checker fast --param range=1.0 --limit 1 --kernel-configs 2000 --out out/mbm_fast.json"),
     ("--mbm-limit 2 --configs 200 --boundary 2", "--mbm-limit 1 --configs 50 --boundary 1"),
+    ("compare-models --mbm published --limit 2 --configs 100", "compare-models --mbm published --limit 1 --configs 20"),
 ]
 
 
