@@ -67,32 +67,140 @@ def problem_record(problem: Problem, robot_name: str) -> dict:
     }
 
 
+def _identity(spec: ProblemSpec, seed: int, robot_name: str) -> dict:
+    """What makes two runs draw the same problems: the manifest's fields before the counts."""
+    return {
+        "format": FORMAT, "family": spec.family, "robot": robot_name, "seed": seed,
+        "files": {k: {"path": getattr(spec, k), "sha256": _sha256(getattr(spec, k))} for k in ("scene", "variation", "queries")},
+        "placement": {"x": spec.placement.x, "y": spec.placement.y, "z": spec.placement.z,
+                      "yaw_deg": float(np.degrees(spec.placement.yaw)), "text": spec.placement.text()},
+        "start": spec.start,
+    }
+
+
+def _problem_text(problem: Problem, robot_name: str) -> str:
+    import yaml
+
+    return yaml.safe_dump(problem_record(problem, robot_name), sort_keys=False, default_flow_style=None, width=120)
+
+
+def _problem_name(index: int) -> str:
+    return f"problem_{index:04d}.yaml"
+
+
+#: The journal of an unfinished set in its folder: the set's identity, then one line per drawn problem.
+PROGRESS = "progress.jsonl"
+
+
+class ProblemSetWriter:
+    """Writes a problem set into folder ``out`` problem by problem, so that an interrupted run resumes.
+
+    Each drawn problem's file is written (atomically) and its index, with the reason when it was
+    skipped, appended to ``out/progress.jsonl``, whose first line is the set's identity (family, robot,
+    seed, the files' hashes, placement, start mode). A folder holding the journal of the same identity
+    is resumed (``done``: the indices already drawn); of another identity it is refused
+    (``ProblemSetError``). Otherwise any earlier set's problem files there are removed first.
+    ``finish(asked)`` writes the manifest of problems ``0 .. asked-1`` (files, hash and skip reasons as
+    ``write_problem_set`` gives them) and removes the journal; ``discard()`` removes what this writer
+    made (used when no problem was valid).
+    """
+
+    def __init__(self, out: str | os.PathLike, spec: ProblemSpec, seed: int, robot_name: str):
+        self.out, self.robot_name = Path(out), robot_name
+        self.identity = _identity(spec, seed, robot_name)
+        self.created = not self.out.exists()
+        self.done: dict[int, str | None] = {}
+        journal = self.out / PROGRESS
+        if journal.is_file():
+            lines = journal.read_text().splitlines()
+            try:
+                header = json.loads(lines[0]) if lines else None
+                entries = [json.loads(line) for line in lines[1:] if line.strip()]
+            except json.JSONDecodeError:
+                header, entries = None, []
+            if header != self.identity:
+                raise ProblemSetError(f"{journal}: an unfinished set of another family, robot, seed, placement or "
+                                      "scene files; remove the folder or choose another --out")
+            self.done = {int(e["index"]): e["skipped"] for e in entries if isinstance(e, dict) and "index" in e}
+            self.done = {i: why for i, why in self.done.items() if why is not None or (self.out / _problem_name(i)).is_file()}
+        else:
+            self.out.mkdir(parents=True, exist_ok=True)
+            for old in self.out.glob("problem_*.yaml"):
+                old.unlink()
+            with atomic_path(journal) as tmp, open(tmp, "w") as fh:
+                fh.write(json.dumps(self.identity, sort_keys=True) + "\n")
+        self._journal = open(journal, "a")
+
+    def add(self, index: int, result: Problem | str) -> None:
+        """Record problem ``index``: its file, or the reason (``str``) it was skipped."""
+        skipped = result if isinstance(result, str) else None
+        if skipped is None:
+            with atomic_path(self.out / _problem_name(index)) as tmp, open(tmp, "w") as fh:
+                fh.write(_problem_text(result, self.robot_name))
+        self._journal.write(json.dumps({"index": index, "skipped": skipped}) + "\n")
+        self._journal.flush()
+        self.done[index] = skipped
+
+    def finish(self, asked: int) -> dict:
+        """The manifest of problems ``0 .. asked-1`` (all drawn), written into the folder; the journal
+        is removed. Returns the manifest."""
+        missing = [i for i in range(asked) if i not in self.done]
+        if missing:
+            raise ValueError(f"internal error: problems {missing[:5]} of {self.out} were never drawn")
+        self._journal.close()
+        written = [i for i in range(asked) if self.done[i] is None]
+        digest = hashlib.sha256()
+        for index in written:
+            name = _problem_name(index)
+            digest.update(name.encode())
+            digest.update((self.out / name).read_bytes())
+        skipped = Counter(why for i, why in self.done.items() if i < asked and why is not None)
+        manifest = {
+            **self.identity, "asked": asked, "written": len(written), "skipped": dict(sorted(skipped.items())),
+            "valid_fraction": len(written) / asked if asked else 0.0,
+            "problems": [_problem_name(i) for i in written],
+        }
+        manifest["hash"] = _manifest_fields(digest, manifest)
+        with atomic_path(self.out / "manifest.json") as tmp, open(tmp, "w") as fh:
+            json.dump(manifest, fh, indent=2)
+        for extra in self.out.glob("problem_*.yaml"):  # drawn by an earlier, longer run of this set
+            if extra.name not in manifest["problems"]:
+                extra.unlink()
+        (self.out / PROGRESS).unlink()
+        return manifest
+
+    def discard(self) -> None:
+        """Remove the journal and this run's problem files, and the folder if this writer made it."""
+        self._journal.close()
+        for index, why in self.done.items():
+            if why is None:
+                (self.out / _problem_name(index)).unlink(missing_ok=True)
+        (self.out / PROGRESS).unlink(missing_ok=True)
+        if self.created and not any(self.out.iterdir()):
+            self.out.rmdir()
+
+
 def write_problem_set(out: str | os.PathLike, problems: list[Problem], skipped: Counter, spec: ProblemSpec,
                       seed: int, asked: int, robot_name: str) -> dict:
     """Write the problem files and the manifest into folder ``out`` (created; any problem files of an
-    earlier set there are removed first). Returns the manifest."""
-    import yaml
-
+    earlier set there are removed first), for problems already drawn (``skipped``: reason -> count of
+    the others, ``asked`` in all). Returns the manifest."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob("problem_*.yaml"):
         old.unlink()
     digest = hashlib.sha256()
     for problem in problems:
-        path = out / f"problem_{problem.index:04d}.yaml"
-        text = yaml.safe_dump(problem_record(problem, robot_name), sort_keys=False, default_flow_style=None, width=120)
+        path = out / _problem_name(problem.index)
+        text = _problem_text(problem, robot_name)
         with atomic_path(path) as tmp, open(tmp, "w") as fh:
             fh.write(text)
         digest.update(path.name.encode())
         digest.update(text.encode())
     manifest = {
-        "format": FORMAT, "family": spec.family, "robot": robot_name, "seed": seed,
-        "files": {k: {"path": getattr(spec, k), "sha256": _sha256(getattr(spec, k))} for k in ("scene", "variation", "queries")},
-        "placement": {"x": spec.placement.x, "y": spec.placement.y, "z": spec.placement.z,
-                      "yaw_deg": float(np.degrees(spec.placement.yaw)), "text": spec.placement.text()},
-        "start": spec.start, "asked": asked, "written": len(problems), "skipped": dict(sorted(skipped.items())),
-        "valid_fraction": len(problems) / asked if asked else 0.0,
-        "problems": [f"problem_{p.index:04d}.yaml" for p in problems],
+        **_identity(spec, seed, robot_name), "asked": asked, "written": len(problems),
+        "skipped": dict(sorted(skipped.items())), "valid_fraction": len(problems) / asked if asked else 0.0,
+        "problems": [_problem_name(p.index) for p in problems],
     }
     manifest["hash"] = _manifest_fields(digest, manifest)
     with atomic_path(out / "manifest.json") as tmp, open(tmp, "w") as fh:

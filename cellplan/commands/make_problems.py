@@ -11,18 +11,30 @@ bookshelf_thin, box, table_pick, table_under_pick) and its documented IRB140 pla
 placement to reuse. --start queries (goal-only query files) starts at another goal query instead of
 the ready pose: from in front of one can to in front of another. Writes one YAML file per problem and manifest.json (seed, files' hashes, skipped
 problems by reason, content hash) into --out.
+
+--processes N draws the problems over N worker processes (default: the machine's cores; at most one
+per 50 problems), the same problems for any N. Each problem is written as it is drawn: an interrupted
+run (Ctrl-C, SIGTERM, a crash) is resumed by running the same command again. Prints the rate in
+problems per second and per core-second.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from pathlib import Path
+
+from collections import Counter
+
+from tqdm import tqdm
 
 from cellplan.common import Parser, fail, out_dir_or_fail, prog
 
 from envs import BACKENDS, Robot, make_checker
-from planners.problem_files import write_problem_set
-from planners.problem_sets import START_MODES, ProblemSpec, generate, parse_placement
+from planners.problem_files import ProblemSetError, ProblemSetWriter
+from planners.problem_generation import draw, processes_for
+from planners.problem_sets import START_MODES, ProblemSpec, parse_placement
 from scenes import SceneFileError, mbm
 
 
@@ -39,10 +51,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, required=True)
     parser.add_argument("--robot", default="irb140")
     parser.add_argument("--checker", "--backend", dest="backend", default="fast", choices=BACKENDS, help="collision checker")
+    parser.add_argument("--processes", type=int, default=None,
+                        help="worker processes (default: the machine's cores; at most one per 50 problems)")
     parser.add_argument("--out", required=True, help="output folder")
     args = parser.parse_args(argv)
-    if args.problems < 1 or args.seed < 0:
-        fail("--problems must be at least 1 and --seed non-negative")
+    if args.problems < 1 or args.seed < 0 or (args.processes is not None and args.processes < 1):
+        fail("--problems and --processes must be at least 1 and --seed non-negative")
     out_dir_or_fail(args.out, "--out")
     if args.family is None:
         missing = [flag for flag, given in (("--scene", args.scene), ("--variation", args.variation),
@@ -55,21 +69,42 @@ def main(argv: list[str] | None = None) -> int:
         placement = parse_placement(args.placement) if args.placement else None
         spec = ProblemSpec.for_family(family, placement, args.scene, args.variation, args.queries, args.start)
         robot = Robot.load(args.robot)
-        with make_checker(robot, backend=args.backend) as world:
-            problems, skipped = generate(spec, robot, world, args.problems, args.seed, progress=True)
-        if not problems:
+        make_checker(robot, backend=args.backend).close()  # a robot the backend cannot take: one sentence now
+        writer = ProblemSetWriter(args.out, spec, args.seed, robot.name)
+    except (ValueError, SceneFileError, OSError) as exc:
+        fail(str(exc))
+    todo = [i for i in range(args.problems) if i not in writer.done]
+    processes = processes_for(len(todo), args.processes)
+    if writer.done:
+        print(f"{args.out}: resuming, {args.problems - len(todo)} of {args.problems} problems already drawn")
+    t0 = time.perf_counter()
+    try:
+        with tqdm(total=len(todo), desc=f"problems {family}", unit="problem") as bar:
+            for index, result in draw(spec, robot, args.backend, args.seed, todo, processes):
+                writer.add(index, result)
+                bar.update()
+        wall = time.perf_counter() - t0
+        if not any(why is None for i, why in writer.done.items() if i < args.problems):
+            skipped = Counter(why for i, why in writer.done.items() if i < args.problems)
+            writer.discard()
             why = "; ".join(f"{n} {reason}" for reason, n in sorted(skipped.items())) or "no reason recorded"
             fail(f"none of the {args.problems} {family} problems has a valid IK start and goal at placement "
                  f"{spec.placement.text()} (skipped: {why}); nothing written to {args.out}")
-        manifest = write_problem_set(args.out, problems, skipped, spec, args.seed, args.problems, robot.name)
-    except (ValueError, SceneFileError, OSError) as exc:
+        manifest = writer.finish(args.problems)
+    except (ValueError, SceneFileError, ProblemSetError, OSError) as exc:
         fail(str(exc))
     except KeyboardInterrupt:
-        print(f"\n{prog()}: interrupted; no manifest was written for this run", file=sys.stderr)
+        kept = len(writer.done)
+        print(f"\n{prog()}: interrupted; {kept} of {args.problems} problems drawn are kept in {args.out}: run the "
+              "same command again to resume", file=sys.stderr)
         return 130
     reasons = "; ".join(f"{n} {why}" for why, n in manifest["skipped"].items()) or "none"
     print(f"{args.out}: {manifest['written']} of {args.problems} {family} problems with a valid IK start and goal "
           f"({manifest['valid_fraction']:.0%}), placement {spec.placement.text()}; skipped: {reasons}; "
           f"hash {manifest['hash'][:12]}")
+    if todo:
+        print(f"drew {len(todo)} problems in {wall:.1f} s with {processes} process{'es' if processes > 1 else ''}: "
+              f"{len(todo) / wall:.1f} problems/s, {len(todo) / (wall * processes):.1f} per core-second "
+              f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     return 0
 
