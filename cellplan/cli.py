@@ -36,6 +36,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("make-problems", "make_problems", "MotionBenchMaker-style problem sets for a cellplan robot"),
     ("make-dataset", "make_dataset", "a dataset of solved planning problems in random scenes (resumable)"),
     ("train-sampler", "train_sampler", "train the conditional-VAE sampler on a dataset or problem set"),
+    ("train-retrieval", "train_retrieval", "an experience library for retrieval planning from a problem set"),
     ("train-policy", "train_policy", "train an RL policy (SAC, TQC, PPO) on a reach env"),
     ("evaluate-policy", "evaluate_policy", "evaluate a trained policy on held-out seeds (JSON)"),
     ("compare", "compare", "learned against classical planning on held-out problems"),
@@ -52,6 +53,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("bench-training", "bench_training", "RL training throughput on the reach env"),
     ("bench-dataset", "bench_dataset", "dataset generation with both collision backends"),
     ("bench-problem-sets", "bench_problem_sets", "every MotionBenchMaker family: train, compare, tabulate"),
+    ("check-cost", "check_cost", "time to solution of classical and learned planners against the cost of a check"),
 )
 
 _MODULES = {name: module for name, module, _ in COMMANDS}

@@ -94,7 +94,7 @@ def held_out_problems(family: str, count: int, seed: int, world: CollisionChecke
 Method = Callable[[CollisionChecker, Problem, int, float], "tuple[object, str]"]
 
 
-def _classical(name: str) -> Method:
+def classical_method(name: str) -> Method:
     def run(world, problem, seed, time_limit):
         return plan(world, problem.start, problem.goal, planner=name, time_limit=time_limit, seed=seed), ""
 
@@ -107,6 +107,19 @@ def cvae_method(learned: LearnedSampler, planner: str, lam: float) -> Method:
         sampler = MixedSampler(learned, problem.start, problem.goal, world.scene, lam=lam, seed=seed)
         return plan(world, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed,
                     sampler=sampler), ""
+
+    return run
+
+
+def retrieval_method(library, k: int = 4) -> Method:
+    """Experience retrieval (``learning.retrieval``): the ``k`` nearest experiences' re-targeted paths
+    seed the lazy roadmap (then uniform rounds, then RRTConnect); the retrieval is timed with the query."""
+    from learning.retrieval import RetrievalSampler
+
+    def run(world, problem, seed, time_limit):
+        sampler = RetrievalSampler(library, world.robot, problem.start, problem.goal, world.scene, k=k, seed=seed)
+        return plan(world, problem.start, problem.goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
+                    sampler=sampler), f"retrieved {sampler.retrieved.tolist()}"
 
     return run
 
@@ -151,7 +164,7 @@ def policy_method(policy: Policy, planner: str | None, lam: float = 1.0) -> Meth
 
 def methods(learned: LearnedSampler | None, policy: Policy | None, classical=CLASSICAL) -> dict[str, Method]:
     """The compared methods by name."""
-    out = {name: _classical(name) for name in classical}
+    out = {name: classical_method(name) for name in classical}
     if learned is not None:
         out["CVAE-PRM"] = cvae_method(learned, "PRM", LAMBDA)
         out["CVAE+RRTConnect"] = cvae_method(learned, "RRTConnect", 1.0)

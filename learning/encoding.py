@@ -14,6 +14,7 @@ in every scene).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -103,8 +104,9 @@ def object_pose_features(scene: Scene, names: tuple[str, ...] | list[str]) -> np
         obj = present.get(name)
         if obj is None:
             continue
-        heading = quaternion_matrix(obj.orientation)[:, 0]
-        yaw = np.arctan2(heading[1], heading[0])
-        out[k] = (*obj.position, np.cos(yaw), np.sin(yaw))
+        x, y, z, w = obj.orientation  # the local x axis: quaternion_matrix(...)[:, 0], first two rows
+        yaw = math.atan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+        px, py, pz = obj.position
+        out[k] = (px, py, pz, math.cos(yaw), math.sin(yaw))
     return out.reshape(-1)
 

@@ -22,12 +22,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from learning.compare import CLASSICAL, LAMBDA, Row, cvae_method, methods, run_methods, summarise
+from learning.compare import CLASSICAL, LAMBDA, Row, cvae_method, methods, retrieval_method, run_methods, summarise
 from learning.cvae import LearnedSampler
 from learning.dataset import FORMAT as DATASET_FORMAT
-from learning.dataset import _atomic_json, _atomic_save, dataset_hash, iter_problems
+from learning.dataset import DatasetError, _atomic_json, _atomic_save, _read_manifest, dataset_hash, iter_problems
 from learning.encoding import GridSpec, object_pose_features, occupancy
 from learning.problems import LABEL_PLANNER, LABEL_TIME
+from learning.retrieval import ExperienceLibrary, build_library, fit
 from planners import plan
 from planners.ompl_setup import DEFAULT_RESOLUTION
 from planners.problem_files import ProblemSet
@@ -53,7 +54,7 @@ class UniformSampler:
         return self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
 
 
-def _uniform_hybrid(world, problem, seed, time_limit):
+def uniform_hybrid(world, problem, seed, time_limit):
     sampler = UniformSampler(world.robot, seed)
     return plan(world, problem.start, problem.goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
                 sampler=sampler), ""
@@ -102,7 +103,7 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
     }
     _atomic_json(out / "dataset.json", {**manifest, "complete": False})
     started = time.perf_counter()
-    blocked = [_blocked(checker, p) for p in chosen] if blocked_only else [True] * len(chosen)
+    blocked = [is_blocked(checker, p) for p in chosen] if blocked_only else [True] * len(chosen)
     if not any(blocked):  # a family whose straight segments are all free: learn from all of them
         blocked, manifest["config"]["blocked_only"] = [True] * len(chosen), False
     for k, problem in enumerate(tqdm(chosen, desc=f"label {problem_set.family}", unit="problem", disable=not progress)):
@@ -125,14 +126,39 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
     return out
 
 
-def _blocked(checker, problem) -> bool:
+def is_blocked(checker, problem) -> bool:
     """Whether the problem's straight segment start -> goal is in collision at the planning resolution."""
     checker.set_scene(problem.scene)
     return not checker.motion_valid(problem.start, problem.goal, DEFAULT_RESOLUTION / np.sqrt(6))
 
 
-def check_held_out(learned: LearnedSampler, problem_set: ProblemSet, count: int | None) -> None:
-    """Refuse a test set the sampler was trained on (overlapping scene seeds)."""
+def make_set_library(problem_set: ProblemSet, dataset: str | os.PathLike, checker, progress: bool = True
+                     ) -> ExperienceLibrary:
+    """The experience library of a labelled problem set (``make_set_dataset``'s folder ``dataset``, made
+    from ``problem_set``): one experience per solved problem, scene features of the family's objects
+    (every object of the first problem's scene but the floor and pedestal), the similarity fitted on
+    them (``learning.retrieval.fit``) with ``checker``. ``DatasetError`` when the dataset was labelled
+    from another set or is incomplete; ``ValueError`` when it solved nothing."""
+    manifest = _read_manifest(Path(dataset))
+    if not manifest.get("complete"):
+        raise DatasetError(f"{dataset}: the dataset is incomplete; label it again")
+    if dataset_hash(dataset) != manifest["hash"]:
+        raise DatasetError(f"{dataset}: problem files do not match the manifest's hash (changed or corrupt)")
+    made_from = manifest.get("problem_set", {}).get("hash")
+    if made_from != problem_set.manifest["hash"]:
+        raise DatasetError(f"{dataset}: labelled from another problem set than {problem_set.folder}")
+    records = [r for r in iter_problems(dataset) if bool(r["solved"])]
+    if not records:
+        raise ValueError(f"{dataset}: no solved problems to build an experience library from")
+    chosen = [problem_set.problems[int(r["index"])] for r in records]
+    names = [o.name for o in problem_set.problems[0].scene.objects if o.role != "floor"]
+    library = build_library(problem_set.manifest["robot"], problem_set.family, chosen, [r["path"] for r in records],
+                            names, tuple(manifest["train_scene_seeds"]))
+    return fit(library, chosen, checker, progress=progress)
+
+
+def check_held_out(learned, problem_set: ProblemSet, count: int | None) -> None:
+    """Refuse a test set the sampler or library was trained on (overlapping scene seeds)."""
     lo, hi = learned.train_scene_seeds
     first, last = set_seed_range(problem_set, count)
     if lo < last and first < hi:
@@ -141,23 +167,30 @@ def check_held_out(learned: LearnedSampler, problem_set: ProblemSet, count: int 
 
 
 def compare_set(problem_set: ProblemSet, checker, time_limit: float, learned: LearnedSampler | None = None,
-                count: int | None = None, classical=SET_CLASSICAL,
+                count: int | None = None, classical=SET_CLASSICAL, library: ExperienceLibrary | None = None,
                 progress: bool = True) -> tuple[list[Row], list[Row]]:
-    """Every method on the first ``count`` problems of the set (classical only without ``learned``).
+    """Every method on the first ``count`` problems of the set (classical only without ``learned`` or
+    ``library``; with a library, "retrieval+RRTConnect", and the uniform lazy roadmap beside it).
     Returns the rows over all problems and over the blocked ones only (those whose straight segment
     start -> goal is in collision at the planning resolution: where a planner must search)."""
-    if learned is not None:
-        check_held_out(learned, problem_set, count)
+    for model in (learned, library):
+        if model is not None:
+            check_held_out(model, problem_set, count)
     chosen = problem_set.problems[:count]
     if not chosen:
         raise ValueError(f"{problem_set.folder}: the problem set is empty")
     table = methods(learned, None, classical)
     if learned is not None:  # the ablation sits beside the hybrid it ablates; both mix like CVAE-PRM
         del table["CVAE+RRTConnect"]
-        table["uniform+RRTConnect"] = _uniform_hybrid
+        table["uniform+RRTConnect"] = uniform_hybrid
         table["CVAE+RRTConnect"] = cvae_method(learned, "RRTConnect", LAMBDA)
+    if library is not None:
+        if library.family != problem_set.family:
+            raise ValueError(f"the experience library is of family {library.family!r}, the set of {problem_set.family!r}")
+        table.setdefault("uniform+RRTConnect", uniform_hybrid)
+        table["retrieval+RRTConnect"] = retrieval_method(library)
     rows = run_methods(checker, chosen, table, time_limit, lambda p: p.scene, progress)
-    blocked = [_blocked(checker, problem) for problem in chosen]
+    blocked = [is_blocked(checker, problem) for problem in chosen]
     blocked_rows = [summarise(r.method, [o for o in r.outcomes if blocked[o.problem]]) for r in rows] if any(blocked) else []
     return rows, blocked_rows
 
@@ -175,5 +208,5 @@ def set_json(rows: list[Row], blocked_rows: list[Row], problem_set: ProblemSet, 
     }
 
 
-__all__ = ["CLASSICAL", "SET_CLASSICAL", "SET_GRID", "check_held_out", "compare_set", "make_set_dataset",
+__all__ = ["CLASSICAL", "SET_CLASSICAL", "SET_GRID", "check_held_out", "compare_set", "make_set_dataset", "make_set_library",
            "set_json", "set_scene_seed"]

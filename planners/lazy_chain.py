@@ -10,11 +10,18 @@ are checked (one validity check each), then its edges from both ends inward (OMP
 check at the planning resolution); the first invalid node or edge is removed and the search repeats.
 Nothing off the candidate chains is checked, so a sampler whose configurations lie near a solution
 costs few checks.
+
+Seed chains (``chains``: e.g. the interior states of remembered paths, ``learning.retrieval``) join the
+roadmap before anything is drawn, each as a chain start -> its states -> goal (those edges added
+besides the nearest-neighbour ones), so the search tries them right after the straight segment.
+Edges are checked in one call where the checker declares whole-edge checks (``abilities.edge_checks``:
+the same states, both ends included), else state by state from Python.
 """
 
 from __future__ import annotations
 
 import heapq
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,59 +42,77 @@ class ChainStats:
 
 def lazy_chain(checker, sampler, start: np.ndarray, goal: np.ndarray, resolution: float,
                rounds: tuple[int, ...] = (64, 192), neighbours: int = 8, max_chains: int = 200,
-               stats: ChainStats | None = None) -> np.ndarray | None:
+               stats: ChainStats | None = None, chains=()) -> np.ndarray | None:
     """The chain (k, dof) rad from exactly ``start`` to exactly ``goal`` whose segments are valid at
     ``resolution`` rad, or None when the drawn configurations hold none (or ``max_chains`` were tried).
 
     The straight segment is tried first, before anything is drawn; then each round of ``rounds`` draws
-    that many configurations from ``sampler`` into the roadmap (what was found invalid stays known)."""
+    that many configurations from ``sampler`` into the roadmap (what was found invalid stays known).
+    ``chains``: seed chains, each (m, dof) rad of interior states, joined start -> states -> goal in the
+    first roadmap (with the straight segment, before any draw)."""
     stats = stats if stats is not None else ChainStats()
     nodes = np.vstack([start, goal]).astype(float)
-    node_state = np.array([_VALID, _VALID])
+    node_state = [_VALID, _VALID]  # a list: the search reads it element by element
     edge_state: dict[tuple[int, int], int] = {}
+    extra: list[tuple[int, int]] = []  # the seed chains' own edges
+    for chain in chains:
+        chain = np.asarray(chain, dtype=float).reshape(-1, len(start))
+        if not len(chain):
+            continue
+        ids = [0, *range(len(nodes), len(nodes) + len(chain)), 1]
+        extra += list(zip(ids[:-1], ids[1:]))
+        nodes = np.vstack([nodes, chain])
+        node_state += [_UNKNOWN] * len(chain)
     for draws in (0, *rounds):
         if draws:
             drawn = np.asarray(sampler.draw(draws), dtype=float).reshape(-1, len(start))
             stats.drawn += len(drawn)
             nodes = np.vstack([nodes, drawn])
-            node_state = np.concatenate([node_state, np.full(len(drawn), _UNKNOWN)])
-        adjacency, dist = _graph(nodes, neighbours, edge_state)
-        chain = _search(checker, nodes, node_state, adjacency, dist, edge_state, resolution, max_chains, stats)
+            node_state += [_UNKNOWN] * len(drawn)
+        graph = _graph(nodes, neighbours, edge_state, extra)
+        chain = _search(checker, nodes, node_state, graph, edge_state, resolution, max_chains, stats)
         if chain is not None:
             return chain
     return None
 
 
-def _graph(nodes: np.ndarray, neighbours: int, edge_state: dict) -> tuple[dict[int, set[int]], np.ndarray]:
-    """Each node joined to its nearest ``neighbours``, start (0) to goal (1), minus known-invalid edges."""
+def _graph(nodes: np.ndarray, neighbours: int, edge_state: dict, extra=()) -> tuple[list[dict[int, float]], list[float]]:
+    """Each node joined to its nearest ``neighbours``, start (0) to goal (1), the ``extra`` edges (node
+    index pairs), minus known-invalid edges: per node {neighbour: edge length (rad)}; and each node's
+    distance to the goal (the search's heuristic)."""
     n = len(nodes)
     dist = np.linalg.norm(nodes[:, None, :] - nodes[None, :, :], axis=-1)
-    adjacency: dict[int, set[int]] = {i: set() for i in range(n)}
     k = min(neighbours, n - 1)
-    for i in range(n):
-        for j in np.argsort(dist[i], kind="stable")[1:k + 1]:
-            adjacency[i].add(int(j))
-            adjacency[int(j)].add(i)
-    adjacency[0].add(1)
-    adjacency[1].add(0)
+    np.fill_diagonal(dist, np.inf)  # a node is not its own neighbour
+    near = np.argpartition(dist, k - 1, axis=1)[:, :k]
+    lengths = np.take_along_axis(dist, near, axis=1).tolist()
+    adjacency: list[dict[int, float]] = [{} for _ in range(n)]
+    for i, (js, ws) in enumerate(zip(near.tolist(), lengths)):
+        for j, w in zip(js, ws):
+            adjacency[i][j] = adjacency[j][i] = w
+    for a, b in [(0, 1), *extra]:
+        if a != b:
+            adjacency[a][b] = adjacency[b][a] = float(dist[a, b])
     for (a, b), state in edge_state.items():
         if state == _INVALID:
-            adjacency[a].discard(b)
-            adjacency[b].discard(a)
-    return adjacency, dist
+            adjacency[a].pop(b, None)
+            adjacency[b].pop(a, None)
+    to_goal = dist[:, 1].copy()
+    to_goal[1] = 0.0
+    return adjacency, to_goal.tolist()
 
 
-def _search(checker, nodes, node_state, adjacency, dist, edge_state, resolution, max_chains, stats):
+def _search(checker, nodes, node_state, graph, edge_state, resolution, max_chains, stats):
     """Lazy shortest-chain search on one roadmap (``node_state`` is updated in place): the chain, or
     None when no candidate is left."""
     for _ in range(max_chains):
-        chain = _shortest(adjacency, dist, node_state, 0, 1)
+        chain = _shortest(*graph, node_state, 0, 1)
         if chain is None:
             break
         stats.chains += 1
         if not _check_nodes(checker, nodes, chain, node_state, stats):
             continue
-        if _check_edges(checker, nodes, chain, edge_state, adjacency, resolution, stats):
+        if _check_edges(checker, nodes, chain, edge_state, graph, resolution, stats):
             return nodes[chain]
     return None
 
@@ -103,7 +128,7 @@ def _check_nodes(checker, nodes, chain, node_state, stats) -> bool:
     return True
 
 
-def _check_edges(checker, nodes, chain, edge_state, adjacency, resolution, stats) -> bool:
+def _check_edges(checker, nodes, chain, edge_state, graph, resolution, stats) -> bool:
     edges = list(zip(chain[:-1], chain[1:]))
     order = [e for pair in zip(edges, reversed(edges)) for e in pair][:len(edges)]  # from both ends inward
     for a, b in order:
@@ -111,18 +136,21 @@ def _check_edges(checker, nodes, chain, edge_state, adjacency, resolution, stats
         state = edge_state.get(key, _UNKNOWN)
         if state == _UNKNOWN:
             stats.edge_checks += 1
-            state = _VALID if _segment_valid(checker, nodes[a], nodes[b], resolution) else _INVALID
+            state = _VALID if segment_valid(checker, nodes[a], nodes[b], resolution) else _INVALID
             edge_state[key] = state
         if state == _INVALID:
-            adjacency[a].discard(b)
-            adjacency[b].discard(a)
+            graph[0][a].pop(b, None)
+            graph[0][b].pop(a, None)
             return False
     return True
 
 
-def _segment_valid(checker, a: np.ndarray, b: np.ndarray, resolution: float) -> bool:
+def segment_valid(checker, a: np.ndarray, b: np.ndarray, resolution: float) -> bool:
     """OMPL's discrete motion check: states at most ``resolution`` rad apart (Euclidean) between the two
-    (valid) ends, in bisection order (midpoint first), so a blocked segment is found early."""
+    (valid) ends, in bisection order (midpoint first), so a blocked segment is found early; one
+    ``edge_valid`` call (the same states and the ends, raked) where the checker declares it."""
+    if checker.abilities.edge_checks:
+        return checker.edge_valid(a, b, resolution)
     is_valid = checker.is_valid
     steps = int(np.ceil(np.linalg.norm(b - a) / resolution))
     for i in _bisection(steps):
@@ -145,25 +173,28 @@ def _bisection(steps: int) -> list[int]:
     return order
 
 
-def _shortest(adjacency, dist, node_state, source: int, target: int) -> list[int] | None:
-    """Dijkstra over nodes not known invalid; the node list source .. target, or None."""
+def _shortest(adjacency, to_goal, node_state, source: int, target: int) -> list[int] | None:
+    """A* (Euclidean distance to the goal: admissible, so the chain is a shortest one) over nodes not
+    known invalid; the node list source .. target, or None."""
     best = {source: 0.0}
     previous: dict[int, int] = {}
-    heap = [(0.0, source)]
+    heap = [(to_goal[source], 0.0, source)]
+    done = set()
     while heap:
-        d, i = heapq.heappop(heap)
+        _, d, i = heapq.heappop(heap)
         if i == target:
             chain = [target]
             while chain[-1] != source:
                 chain.append(previous[chain[-1]])
             return chain[::-1]
-        if d > best.get(i, np.inf):
+        if i in done:
             continue
-        for j in adjacency[i]:
-            if node_state[j] == _INVALID:
+        done.add(i)
+        for j, w in adjacency[i].items():
+            if j in done or node_state[j] == _INVALID:
                 continue
-            nd = d + dist[i, j]
-            if nd < best.get(j, np.inf):
+            nd = d + w
+            if nd < best.get(j, math.inf):
                 best[j], previous[j] = nd, i
-                heapq.heappush(heap, (nd, j))
+                heapq.heappush(heap, (nd + to_goal[j], nd, j))
     return None

@@ -189,14 +189,16 @@ def _solve_on(request: PlanRequest, setup) -> Plan:
 
 def solve_by_lazy_chain(request: PlanRequest) -> Plan:
     """Seeding for planners that take no sampler: a lazy roadmap over the request's sampler's
-    configurations (``planners.lazy_chain``: the straight segment first, then the shortest chain of
+    configurations (``planners.lazy_chain``: the straight segment first, then the sampler's seed chains
+    when it has ``chains``, then the shortest chain of
     straight segments through drawn configurations, checked only along candidate chains); the chain is
     post-processed like any solution. Without a chain, plain ``request.planner`` with the time that is
     left (the chain's checks and time count)."""
     t0, checks0 = time.perf_counter(), request.checks()
     start, goal = request.start, request.goals[0]
     stats = ChainStats()
-    chain = lazy_chain(request.checker, request.sampler, start, goal, request.resolution, stats=stats)
+    chain = lazy_chain(request.checker, request.sampler, start, goal, request.resolution, stats=stats,
+                       chains=getattr(request.sampler, "chains", ()))
     elapsed, planning_checks = time.perf_counter() - t0, request.checks() - checks0
     tried = f"{stats.chains} chains tried over {stats.drawn} sampled configurations"
     if chain is None:

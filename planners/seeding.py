@@ -32,7 +32,9 @@ SAMPLER_PLANNERS = ("PRM", "PRMstar", "BKPIECE1")
 
 
 class Sampler(Protocol):
-    """Anything that proposes joint configurations."""
+    """Anything that proposes joint configurations. A sampler may also carry ``chains``: a list of
+    (m, dof) arrays (rad), interior states of candidate paths (remembered experiences), which the lazy
+    roadmap tries as chains start -> states -> goal before it draws (``planners.lazy_chain``)."""
 
     def draw(self, n: int) -> np.ndarray:  # (n, dof) rad
         ...

@@ -19,7 +19,7 @@ from envs.collision.benchmarks import machine_info
 from learning.compare import table
 from learning.cvae import train
 from learning.dataset import load_dataset
-from learning.problem_set_learning import compare_set, make_set_dataset, set_json
+from learning.problem_set_learning import compare_set, make_set_dataset, make_set_library, set_json
 from planners.problem_files import load_problem_set, write_problem_set
 from planners.problem_sets import START_MODES, ProblemSpec, generate
 from scenes import mbm
@@ -35,12 +35,16 @@ def run_family(family: str, args, robot, checker) -> dict:
         sets[name] = load_problem_set(folder / name)
     make_set_dataset(sets["train"], folder / "model" / "dataset", checker, object_poses=args.object_poses)
     dataset = load_dataset(folder / "model" / "dataset")
-    learned = train(dataset, robot, epochs=args.epochs, seed=0).sampler
+    trained = train(dataset, robot, epochs=args.epochs, seed=0)
+    learned = trained.sampler
     learned.save(folder / "model" / "sampler.pt")
-    rows, blocked = compare_set(sets["test"], checker, args.time, learned)
+    library = make_set_library(sets["train"], folder / "model" / "dataset", checker)
+    library.save(folder / "model" / "library.npz")
+    rows, blocked = compare_set(sets["test"], checker, args.time, learned, library=library)
     print(f"\n{family}: IK-valid start and goal {sets['train'].manifest['valid_fraction']:.0%} (train, "
           f"{args.train} drawn), {sets['test'].manifest['valid_fraction']:.0%} (test, {args.test} drawn); "
-          f"placement {spec.placement.text()}; trained on {len(dataset.starts)} solved problems")
+          f"placement {spec.placement.text()}; trained on {len(dataset.starts)} solved problems "
+          f"(CVAE {trained.seconds:.1f} s, retrieval fit {library.fit_report['seconds']:.1f} s)")
     print(table(rows))
     if blocked:
         print(f"the {blocked[0].problems} test problems whose straight segment is blocked:")
@@ -48,6 +52,8 @@ def run_family(family: str, args, robot, checker) -> dict:
     result = set_json(rows, blocked, sets["test"], {"time": args.time, "train": args.train, "test": args.test,
                                             "epochs": args.epochs, "backend": args.backend,
                                             "object_poses": args.object_poses, "start": args.start})
+    result["training_seconds"] = {"cvae": trained.seconds, "retrieval_fit": library.fit_report["seconds"]}
+    result["retrieval_fit"] = library.fit_report
     result["train_set"] = {k: sets["train"].manifest[k] for k in ("asked", "written", "skipped", "valid_fraction")}
     result["test_set"] = {k: sets["test"].manifest[k] for k in ("asked", "written", "skipped", "valid_fraction")}
     write_json(str(folder / "compare.json"), result)

@@ -15,7 +15,8 @@ scene seeds of the evaluation range.
 
 On a problem set (make_problems.py): RRTConnect, BIT*, PRM, and with --sampler CVAE-PRM, the lazy
 roadmap over uniform samples (uniform+RRTConnect, the ablation) and over CVAE samples (CVAE+RRTConnect,
-the learned hybrid); the set must not overlap the sampler's training set.
+the learned hybrid), with --library (train_retrieval.py) the uniform lazy roadmap and experience retrieval
+(retrieval+RRTConnect); the set must not overlap the sampler's or the library's training set.
 Prints a table and writes JSON and a plot (PNG beside the JSON).
 """
 
@@ -31,6 +32,7 @@ from learning.compare import CLASSICAL, compare, plot, table, to_json
 from learning.cvae import LearnedSampler, SamplerFileError
 from learning.policy import Policy, PolicyFileError
 from learning.problem_set_learning import SET_CLASSICAL, compare_set, set_json
+from learning.retrieval import ExperienceLibrary, LibraryFileError
 from planners.problem_files import ProblemSetError, load_problem_set
 
 
@@ -46,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="collision backend; both: every method with each, rows marked [bullet] / [fast]")
     parser.add_argument("--sampler", default=None, help="sampler model (.pt) from train_sampler.py")
     parser.add_argument("--policy", default=None, help="SB3 policy (.zip) from train_policy.py")
+    parser.add_argument("--library", default=None,
+                        help="(--problem-set) experience library (.npz) from train_retrieval.py")
     parser.add_argument("--problems", type=int, default=20)
     parser.add_argument("--queries", default="blocked", choices=("blocked", "reach-in"),
                         help="blocked: random start/goal with a blocked straight segment; reach-in (shelf): "
@@ -65,6 +69,8 @@ def main(argv: list[str] | None = None) -> int:
         fail("--problems must be at least 1 and --time positive")
     if (args.family is None) == (args.problem_set is None):
         fail("give one of --family or --problem-set")
+    if args.library and args.problem_set is None:
+        fail("--library needs --problem-set (experience libraries are made from problem sets)")
     out_json_or_fail(args.json, "--json")
     try:
         return _run(args)
@@ -133,6 +139,7 @@ def compare_on_set(args) -> int:
         problem_set = load_problem_set(args.problem_set)
         robot = Robot.load(problem_set.manifest["robot"])
         learned = LearnedSampler.load(args.sampler, robot) if args.sampler else None
+        library = ExperienceLibrary.load(args.library, robot) if args.library else None
         mismatch = learned.mismatch(problem_set.family, "problem-set") if learned is not None else None
         if mismatch is not None and args.on_mismatch == "refuse" and learned.family is not None:
             fail(f"{args.sampler}: {mismatch}; train one on such a set, or pass --on-mismatch warn to compare anyway")
@@ -143,10 +150,10 @@ def compare_on_set(args) -> int:
             with make_checker(robot, backend=backend) as checker:
                 found, found_blocked = compare_set(problem_set, checker, args.time, learned, count=args.problems,
                                                    classical=_planners(args.planners, SET_CLASSICAL),
-                                                   progress=not args.quiet)
+                                                   library=library, progress=not args.quiet)
             rows += _marked(found, backend, args.checker)
             blocked += _marked(found_blocked, backend, args.checker)
-    except (ValueError, SamplerFileError, ProblemSetError) as exc:
+    except (ValueError, SamplerFileError, ProblemSetError, LibraryFileError) as exc:
         fail(str(exc))
     count = min(args.problems, len(problem_set.problems))
     print(f"{problem_set.family}: {count} problems of {args.problem_set} (seed {problem_set.manifest['seed']}), "
@@ -155,7 +162,7 @@ def compare_on_set(args) -> int:
     if blocked:
         print(f"\nthe {blocked[0].problems} of them whose straight segment is blocked:")
         print(table(blocked))
-    settings = {"problem_set": args.problem_set, "sampler": args.sampler, "problems": count, "time": args.time,
+    settings = {"problem_set": args.problem_set, "sampler": args.sampler, "library": args.library, "problems": count, "time": args.time,
                 "checker": args.checker}
     write_json(args.json, set_json(rows, blocked, problem_set, settings))
     picture = plot(rows, os.path.splitext(args.json)[0] + ".png")

@@ -1,0 +1,61 @@
+"""Build an experience library for retrieval planning from a problem set (``learning.retrieval``).
+
+    python scripts/train_retrieval.py --problem-set problems/box_train --problems 200 --out models/box
+
+The first --problems problems are labelled by RRTConnect (2 s each; only those whose straight
+segment is blocked) into OUT/dataset, unless --dataset names a folder already labelled from this set
+(train_sampler.py's OUT/dataset, say); each solved one becomes an experience (start, goal, object
+poses, the path's corners) and the similarity's weights are fitted on them. Writes OUT/library.npz;
+compare.py --library uses it (on a set made with another seed).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from cellplan.common import Parser, fail, prog
+
+from envs import BACKENDS, make_checker
+from learning.dataset import DatasetError
+from learning.problem_set_learning import make_set_dataset, make_set_library
+from planners.problem_files import ProblemSetError, load_problem_set
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = Parser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--problem-set", required=True, metavar="DIR", help="a make_problems.py folder")
+    parser.add_argument("--problems", type=int, required=True, help="use its first N problems")
+    parser.add_argument("--dataset", default=None, metavar="DIR",
+                        help="a dataset already labelled from this set (default: label into OUT/dataset)")
+    parser.add_argument("--checker", "--backend", dest="backend", default="fast", choices=BACKENDS)
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars on stderr")
+    args = parser.parse_args(argv)
+    if args.problems < 1:
+        fail("--problems must be at least 1")
+    out = Path(args.out)
+    try:
+        problem_set = load_problem_set(args.problem_set)
+        with make_checker(problem_set.manifest["robot"], backend=args.backend) as checker:
+            t0 = time.perf_counter()
+            folder = Path(args.dataset) if args.dataset else out / "dataset"
+            if args.dataset is None:
+                make_set_dataset(problem_set, folder, checker, count=args.problems, progress=not args.quiet)
+            labelled = time.perf_counter() - t0
+            library = make_set_library(problem_set, folder, checker, progress=not args.quiet)
+        out.mkdir(parents=True, exist_ok=True)
+        library.save(out / "library.npz")
+    except (ValueError, DatasetError, ProblemSetError) as exc:
+        fail(str(exc))
+    except KeyboardInterrupt:
+        print(f"\n{prog()}: interrupted; no library was written", file=sys.stderr)
+        return 130
+    report = library.fit_report
+    fitted = (f"nearest experience's path valid as is (leave-one-out) {report['nearest_valid_equal_weights']:.0%} "
+              f"with equal weights, {report['nearest_valid_fitted']:.0%} fitted" if report.get("fitted")
+              else "weights not fitted (the labels held one class only)")
+    print(f"{len(library)} experiences ({problem_set.family}); labelling {labelled:.1f} s, fit {report['seconds']:.1f} s "
+          f"on {report['pairs']} pairs ({report['valid_share']:.0%} valid); {fitted}; wrote {out / 'library.npz'}")
+    return 0

@@ -1,0 +1,317 @@
+"""Experience retrieval: plan a new query by trying the paths of the most similar solved problems
+(in the spirit of OMPL's Lightning/Thunder and of FIRE, Chamzas et al. 2022).
+
+The library. One experience per solved training problem: its start and goal (dof,) rad, a scene
+feature (the poses of the family's named objects, ``learning.encoding.object_pose_features``: x, y, z
+and the heading's cosine and sine per object) and its solved path reduced to its corners (Douglas-
+Peucker in joint space, ``CORNER_TOLERANCE`` rad), ends included.
+
+The similarity. A query and an experience are compared on x = (start, goal, scene feature), each
+component divided by its spread over the library: d(a, b) = sum_k w_k (x_ak - x_bk)^2. The weights
+w >= 0 are fitted on the training problems themselves (``fit``): for each training problem the
+experiences nearest to it (equal weights per group) and a few random ones are re-targeted to it and
+checked in its scene; a logistic model P(the re-targeted path is valid) = sigmoid(b - d(a, b)) is
+fitted to those labels (L-BFGS-B, w >= 0), so the distance ranks experiences by how likely their
+path works here. Dimensions that never change (a fixed start) get no weight.
+
+Re-targeting. An experience's interior corners p_1 .. p_{m-1} become two candidate chains from the new
+start s to the new goal g: as they are, and shifted, p_k + (1 - t_k)(s - s_j) + t_k (g - g_j) (t_k the
+share of the path's length up to p_k), which bends the whole path onto the new ends.
+
+The planner (``RetrievalSampler`` with ``planners.plan``): the k nearest experiences' chains seed the
+lazy roadmap (``planners.lazy_chain``: the straight segment first, then those chains and whatever
+mix of their states and edges is shortest, checked lazily), then rounds of uniform samples join the
+same roadmap, then plain RRTConnect. Retrieval runs inside the timed query.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cellio import atomic_path
+from learning.encoding import object_pose_features
+from planners.lazy_chain import segment_valid
+from planners.resolutions import PLANNING_RESOLUTION
+
+FORMAT = "cellplan-experience-library/1"
+#: Corners of a stored path: Douglas-Peucker tolerance (rad, joint space).
+CORNER_TOLERANCE = 0.1
+#: Experiences retrieved per query.
+NEAREST = 4
+
+
+class LibraryFileError(ValueError):
+    """An experience-library file is missing, corrupt, or for another robot."""
+
+
+def corners(path: np.ndarray, tolerance: float = CORNER_TOLERANCE) -> np.ndarray:
+    """The states of ``path`` ((N, dof) rad) that Douglas-Peucker keeps at ``tolerance`` rad: the ends
+    and every state farther than that from the chord of the states kept around it."""
+    P = np.asarray(path, dtype=float)
+    if len(P) <= 2:
+        return P.copy()
+    keep = np.zeros(len(P), dtype=bool)
+    keep[[0, -1]] = True
+    stack = [(0, len(P) - 1)]
+    while stack:
+        lo, hi = stack.pop()
+        if hi - lo < 2:
+            continue
+        a, b = P[lo], P[hi]
+        ab = b - a
+        t = np.clip(((P[lo + 1:hi] - a) @ ab) / max(float(ab @ ab), 1e-18), 0.0, 1.0)
+        far = np.linalg.norm(P[lo + 1:hi] - (a + t[:, None] * ab), axis=1)
+        k = int(np.argmax(far))
+        if far[k] > tolerance:
+            mid = lo + 1 + k
+            keep[mid] = True
+            stack += [(lo, mid), (mid, hi)]
+    return P[keep]
+
+
+def retarget(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> list[np.ndarray]:
+    """Interior states of ``path`` ((m, dof) rad, its own ends first and last) as two seed chains for
+    the query ``start`` -> ``goal``: as they are, and shifted onto the new ends (module docstring).
+    A path of two states (a straight segment) gives no chain."""
+    P = np.asarray(path, dtype=float)
+    if len(P) <= 2:
+        return []
+    steps = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    t = np.cumsum(steps)[:-1] / max(float(steps.sum()), 1e-12)  # at the interior states
+    shifted = P[1:-1] + (1 - t)[:, None] * (start - P[0]) + t[:, None] * (goal - P[-1])
+    return [P[1:-1].copy(), shifted]
+
+
+def chain_valid(checker, start: np.ndarray, chain: np.ndarray, goal: np.ndarray,
+                resolution: float = PLANNING_RESOLUTION) -> bool:
+    """Whether start -> chain's states -> goal is valid in the checker's scene: every state, then every
+    segment at ``resolution`` (the lazy roadmap's edge check)."""
+    states = np.vstack([start, chain, goal])
+    if not all(checker.is_valid(q) for q in states[1:-1]):
+        return False
+    return all(segment_valid(checker, a, b, resolution) for a, b in zip(states[:-1], states[1:]))
+
+
+@dataclass
+class ExperienceLibrary:
+    """Solved problems and the fitted similarity over them (see the module docstring).
+
+    ``starts``, ``goals``: (N, dof) rad; ``scene``: (N, F) scene features of ``object_names``; ``paths``:
+    N arrays (m_i, dof) rad of corners; ``scale``: (2 dof + F,) spread of each feature; ``weights``:
+    (2 dof + F,) >= 0, ``bias``: the logistic model's; ``train_scene_seeds``: the half-open range of
+    the training problems' scene seeds (held-out checks); ``fit_report``: what ``fit`` measured."""
+
+    robot: str
+    family: str
+    object_names: tuple[str, ...]
+    starts: np.ndarray
+    goals: np.ndarray
+    scene: np.ndarray
+    paths: list[np.ndarray]
+    scale: np.ndarray
+    weights: np.ndarray
+    bias: float = 0.0
+    train_scene_seeds: tuple[int, int] = (0, 0)
+    fit_report: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    @property
+    def features(self) -> np.ndarray:
+        """(N, 2 dof + F) the experiences' x = (start, goal, scene feature)."""
+        return np.hstack([self.starts, self.goals, self.scene])
+
+    def query(self, start, goal, scene) -> np.ndarray:
+        """x of a query (2 dof + F,): ``scene`` a ``scenes.Scene``."""
+        return np.concatenate([np.asarray(start, float), np.asarray(goal, float),
+                               object_pose_features(scene, self.object_names).astype(float)])
+
+    def distances(self, x: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+        """(N,) weighted squared distances of x to every experience."""
+        w = self.weights if weights is None else weights
+        return (((self.features - x) / self.scale) ** 2) @ w
+
+    def nearest(self, start, goal, scene, k: int = NEAREST) -> np.ndarray:
+        """Indices of the ``k`` most similar experiences, most similar first."""
+        d = self.distances(self.query(start, goal, scene))
+        k = min(k, len(d))
+        idx = np.argpartition(d, k - 1)[:k]
+        return idx[np.argsort(d[idx], kind="stable")]
+
+    def chains(self, indices, start, goal) -> list[np.ndarray]:
+        """The re-targeted chains of the experiences ``indices`` for start -> goal."""
+        start, goal = np.asarray(start, float), np.asarray(goal, float)
+        return [c for j in indices for c in retarget(self.paths[j], start, goal)]
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike) -> None:
+        """One ``.npz`` (written atomically): the arrays and a JSON header."""
+        lengths = np.array([len(p) for p in self.paths], dtype=np.int64)
+        meta = {"format": FORMAT, "robot": self.robot, "family": self.family, "object_names": list(self.object_names),
+                "bias": self.bias, "train_scene_seeds": list(self.train_scene_seeds), "fit": self.fit_report}
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, meta=np.array(json.dumps(meta)), starts=self.starts, goals=self.goals, scene=self.scene,
+                     path_states=np.vstack(self.paths), path_lengths=lengths, scale=self.scale, weights=self.weights)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, robot=None) -> "ExperienceLibrary":
+        """Read a library file; ``LibraryFileError`` (one sentence) when it is missing, corrupt, not a
+        library, or for another robot than ``robot`` (a ``Robot``; None: any)."""
+        path = Path(path)
+        try:
+            with np.load(path) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {k: data[k] for k in ("starts", "goals", "scene", "path_states", "path_lengths", "scale",
+                                               "weights")}
+        except FileNotFoundError:
+            raise LibraryFileError(f"{path}: no such experience library (make one with train-retrieval)") from None
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+            raise LibraryFileError(f"{path}: not an experience library ({exc})") from None
+        if meta.get("format") != FORMAT:
+            raise LibraryFileError(f"{path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+        if robot is not None and meta["robot"] != robot.name:
+            raise LibraryFileError(f"{path}: the library is for robot {meta['robot']!r}, not {robot.name!r}")
+        numbers = [v for k, v in arrays.items() if k != "path_lengths"]
+        if not all(np.isfinite(v).all() for v in numbers) or np.any(arrays["weights"] < 0):
+            raise LibraryFileError(f"{path}: the library holds NaN, infinite or negative weights")
+        bounds = np.cumsum(arrays["path_lengths"])[:-1]
+        return cls(meta["robot"], meta["family"], tuple(meta["object_names"]), arrays["starts"], arrays["goals"],
+                   arrays["scene"], np.split(arrays["path_states"], bounds), arrays["scale"], arrays["weights"],
+                   float(meta["bias"]), tuple(meta["train_scene_seeds"]), meta.get("fit", {}))
+
+
+def build_library(robot: str, family: str, problems: list, paths: list[np.ndarray], object_names,
+                  train_scene_seeds: tuple[int, int] = (0, 0)) -> ExperienceLibrary:
+    """An unfitted library (equal weight per group: start, goal, scene) of ``problems`` (objects with
+    ``scene``, ``start``, ``goal``) solved by ``paths`` ((N_i, dof) rad each)."""
+    if not problems:
+        raise ValueError("no solved problems to build an experience library from")
+    names = tuple(object_names)
+    starts = np.array([p.start for p in problems], dtype=float)
+    goals = np.array([p.goal for p in problems], dtype=float)
+    scene = np.array([object_pose_features(p.scene, names) for p in problems], dtype=float).reshape(len(problems), -1)
+    x = np.hstack([starts, goals, scene])
+    spread = x.std(axis=0)
+    scale = np.where(spread > 1e-9, spread, 1.0)
+    dof = starts.shape[1]
+    weights = np.concatenate([_group(spread[:dof]), _group(spread[dof:2 * dof]), _group(spread[2 * dof:])])
+    return ExperienceLibrary(robot, family, names, starts, goals, scene, [corners(p) for p in paths], scale, weights,
+                             0.0, tuple(train_scene_seeds))
+
+
+def _group(spread: np.ndarray) -> np.ndarray:
+    """Equal weights over a group's varying dimensions, summing to 1 (zeros where nothing varies)."""
+    varies = spread > 1e-9
+    return varies / max(int(varies.sum()), 1)
+
+
+def fit(library: ExperienceLibrary, problems: list, checker, near: int = 16, random: int = 8, seed: int = 0,
+        progress: bool = False) -> ExperienceLibrary:
+    """Fit ``library.weights`` and ``bias`` (in place; returned) on its own problems (``problems[i]``
+    is experience i's problem: ``scene``, ``start``, ``goal``): each is paired with its ``near`` nearest
+    experiences (the current weights) and ``random`` random ones, each pair labelled by whether the
+    experience's re-targeted chains (either) are valid in the problem's scene. ``fit_report`` records
+    the pairs, the share valid, the seconds, and how often the nearest other experience's chains are
+    valid as they are, before and after the fit (leave-one-out over the library)."""
+    from scipy.optimize import minimize
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    X = library.features
+    n = len(library)
+    before = library.weights.copy()
+    pairs, labels = [], []
+    cache: dict[tuple[int, int], bool] = {}
+
+    def works(i: int, j: int) -> bool:
+        if (i, j) not in cache:
+            p = problems[i]
+            cache[(i, j)] = any(chain_valid(checker, p.start, c, p.goal) for c in library.chains([j], p.start, p.goal))
+        return cache[(i, j)]
+
+    for i in tqdm(range(n), desc="fit retrieval", unit="problem", disable=not progress):
+        checker.set_scene(problems[i].scene)
+        d = library.distances(X[i], before)
+        d[i] = np.inf
+        order = np.argsort(d, kind="stable")[:min(near, n - 1)]
+        others = np.setdiff1d(np.arange(n), np.r_[order, i])
+        extra = rng.choice(others, size=min(random, len(others)), replace=False) if len(others) else []
+        for j in (*order, *extra):
+            pairs.append((i, int(j)))
+            labels.append(works(i, int(j)))
+    if len(pairs) < 2 or len(set(labels)) < 2:  # nothing to learn from: keep the equal weights
+        library.fit_report = {"pairs": len(pairs), "valid_share": float(np.mean(labels)) if labels else 0.0,
+                              "fitted": False, "seconds": time.perf_counter() - t0}
+        return library
+    index = np.array(pairs)
+    phi = ((X[index[:, 0]] - X[index[:, 1]]) / library.scale) ** 2
+    y = np.array(labels, dtype=float)
+    active = np.flatnonzero(before > 0)
+    phi_a = phi[:, active]
+
+    def loss(theta):
+        w, b = theta[:-1], theta[-1]
+        z = b - phi_a @ w
+        p = 1 / (1 + np.exp(-z))
+        ll = np.logaddexp(0, -z) * y + np.logaddexp(0, z) * (1 - y)
+        grad_z = p - y  # d loss / d z
+        reg = 1e-3
+        return (ll.mean() + reg * w @ w,
+                np.r_[-(phi_a.T @ grad_z) / len(y) + 2 * reg * w, grad_z.mean()])
+
+    theta0 = np.r_[before[active], 0.0]
+    result = minimize(loss, theta0, jac=True, method="L-BFGS-B", bounds=[(0, None)] * len(active) + [(None, None)])
+    weights = np.zeros_like(before)
+    weights[active] = result.x[:-1]
+    if not weights.any():  # a degenerate fit ranks nothing: keep the equal weights
+        weights = before
+    library.weights, library.bias = weights, float(result.x[-1])
+    top_before, top_after = _nearest_works(library, before, works, checker, problems), None
+    top_after = _nearest_works(library, weights, works, checker, problems)
+    library.fit_report = {
+        "pairs": len(pairs), "valid_share": float(y.mean()), "fitted": True, "loss": float(result.fun),
+        "nearest_valid_equal_weights": top_before, "nearest_valid_fitted": top_after,
+        "seconds": time.perf_counter() - t0,
+    }
+    return library
+
+
+def _nearest_works(library, weights, works, checker, problems) -> float:
+    """Leave-one-out: the share of experiences whose nearest other experience (under ``weights``) has a
+    re-targeted chain valid in its scene."""
+    X = library.features
+    hits = 0
+    for i in range(len(library)):
+        d = library.distances(X[i], weights)
+        d[i] = np.inf
+        checker.set_scene(problems[i].scene)
+        hits += works(i, int(np.argmin(d)))
+    return hits / len(library)
+
+
+class RetrievalSampler:
+    """The sampler of one query for ``planners.plan`` (the lazy-roadmap route): ``chains`` holds the
+    re-targeted chains of the ``k`` nearest experiences (found when it is built: build it inside the
+    timed query), ``draw(n)`` uniform configurations in the joint limits (the roadmap's later rounds)."""
+
+    def __init__(self, library: ExperienceLibrary, robot, start, goal, scene, k: int = NEAREST, seed: int = 0):
+        self.robot, self.rng = robot, np.random.default_rng(seed)
+        self.retrieved = library.nearest(start, goal, scene, k)
+        self.chains = library.chains(self.retrieved, start, goal)
+
+    def draw(self, n: int) -> np.ndarray:
+        """(n, dof) rad, uniform in the joint limits."""
+        return self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
+
+
+__all__ = ["CORNER_TOLERANCE", "ExperienceLibrary", "LibraryFileError", "NEAREST", "RetrievalSampler",
+           "build_library", "chain_valid", "corners", "fit", "retarget"]
