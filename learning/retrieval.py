@@ -10,9 +10,10 @@ The similarity. A query and an experience are compared on x = (start, goal, scen
 component divided by its spread over the library: d(a, b) = sum_k w_k (x_ak - x_bk)^2. The weights
 w >= 0 are fitted on the training problems themselves (``fit``): for each training problem the
 experiences nearest to it (equal weights per group) and a few random ones are re-targeted to it and
-checked in its scene; a logistic model P(the re-targeted path is valid) = sigmoid(b - d(a, b)) is
-fitted to those labels (L-BFGS-B, w >= 0), so the distance ranks experiences by how likely their
-path works here. Dimensions that never change (a fixed start) get no weight.
+checked in its scene, and the weights are chosen so that the nearest experiences are the ones whose
+re-targeted path works (neighbourhood components analysis on those labels), then kept only if they
+beat equal weights on held-out training problems. Dimensions that never change (a fixed start) get
+no weight.
 
 Re-targeting. An experience's interior corners p_1 .. p_{m-1} become two candidate chains from the new
 start s to the new goal g: as they are, and shifted, p_k + (1 - t_k)(s - s_j) + t_k (g - g_j) (t_k the
@@ -105,7 +106,7 @@ class ExperienceLibrary:
 
     ``starts``, ``goals``: (N, dof) rad; ``scene``: (N, F) scene features of ``object_names``; ``paths``:
     N arrays (m_i, dof) rad of corners; ``scale``: (2 dof + F,) spread of each feature; ``weights``:
-    (2 dof + F,) >= 0, ``bias``: the logistic model's; ``train_scene_seeds``: the half-open range of
+    (2 dof + F,) >= 0; ``train_scene_seeds``: the half-open range of
     the training problems' scene seeds (held-out checks); ``fit_report``: what ``fit`` measured."""
 
     robot: str
@@ -117,7 +118,6 @@ class ExperienceLibrary:
     paths: list[np.ndarray]
     scale: np.ndarray
     weights: np.ndarray
-    bias: float = 0.0
     train_scene_seeds: tuple[int, int] = (0, 0)
     fit_report: dict = field(default_factory=dict)
 
@@ -156,7 +156,7 @@ class ExperienceLibrary:
         """One ``.npz`` (written atomically): the arrays and a JSON header."""
         lengths = np.array([len(p) for p in self.paths], dtype=np.int64)
         meta = {"format": FORMAT, "robot": self.robot, "family": self.family, "object_names": list(self.object_names),
-                "bias": self.bias, "train_scene_seeds": list(self.train_scene_seeds), "fit": self.fit_report}
+                "train_scene_seeds": list(self.train_scene_seeds), "fit": self.fit_report}
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez(fh, meta=np.array(json.dumps(meta)), starts=self.starts, goals=self.goals, scene=self.scene,
                      path_states=np.vstack(self.paths), path_lengths=lengths, scale=self.scale, weights=self.weights)
@@ -185,7 +185,7 @@ class ExperienceLibrary:
         bounds = np.cumsum(arrays["path_lengths"])[:-1]
         return cls(meta["robot"], meta["family"], tuple(meta["object_names"]), arrays["starts"], arrays["goals"],
                    arrays["scene"], np.split(arrays["path_states"], bounds), arrays["scale"], arrays["weights"],
-                   float(meta["bias"]), tuple(meta["train_scene_seeds"]), meta.get("fit", {}))
+                   tuple(meta["train_scene_seeds"]), meta.get("fit", {}))
 
 
 def build_library(robot: str, family: str, problems: list, paths: list[np.ndarray], object_names,
@@ -204,7 +204,7 @@ def build_library(robot: str, family: str, problems: list, paths: list[np.ndarra
     dof = starts.shape[1]
     weights = np.concatenate([_group(spread[:dof]), _group(spread[dof:2 * dof]), _group(spread[2 * dof:])])
     return ExperienceLibrary(robot, family, names, starts, goals, scene, [corners(p) for p in paths], scale, weights,
-                             0.0, tuple(train_scene_seeds))
+                             tuple(train_scene_seeds))
 
 
 def _group(spread: np.ndarray) -> np.ndarray:
@@ -213,14 +213,21 @@ def _group(spread: np.ndarray) -> np.ndarray:
     return varies / max(int(varies.sum()), 1)
 
 
-def fit(library: ExperienceLibrary, problems: list, checker, near: int = 16, random: int = 8, seed: int = 0,
-        progress: bool = False) -> ExperienceLibrary:
-    """Fit ``library.weights`` and ``bias`` (in place; returned) on its own problems (``problems[i]``
-    is experience i's problem: ``scene``, ``start``, ``goal``): each is paired with its ``near`` nearest
-    experiences (the current weights) and ``random`` random ones, each pair labelled by whether the
-    experience's re-targeted chains (either) are valid in the problem's scene. ``fit_report`` records
-    the pairs, the share valid, the seconds, and how often the nearest other experience's chains are
-    valid as they are, before and after the fit (leave-one-out over the library)."""
+def fit(library: ExperienceLibrary, problems: list, checker, near: int = 24, random: int = 8, seed: int = 0,
+        holdout: float = 0.25, progress: bool = False) -> ExperienceLibrary:
+    """Fit ``library.weights`` (in place; returned) on its own problems (``problems[i]`` is experience
+    i's problem: ``scene``, ``start``, ``goal``).
+
+    Labels: each problem is paired with its ``near`` nearest other experiences (equal weights) and
+    ``random`` random ones; a pair is valid when the experience's re-targeted chains (either) are valid
+    in the problem's scene. Fit: neighbourhood components analysis on those labels (Goldberger et al.
+    2004): with p_ij = softmax over i's candidates of -d(i, j), maximise the log of the share of p on
+    the valid ones, over w >= 0 (one weight per start joint, one per goal joint, one shared by the
+    scene features; L-BFGS-B, a small L2 penalty), on the problems outside a random
+    ``holdout`` share. Selection: on the held-out problems, the share with a valid chain among their
+    ``NEAREST`` nearest other experiences (what the planner tries), under the fitted and the equal
+    weights; the better one is kept. ``fit_report``
+    records the pairs, the share valid, both held-out shares, which was kept, and the seconds."""
     from scipy.optimize import minimize
     from tqdm import tqdm
 
@@ -228,8 +235,7 @@ def fit(library: ExperienceLibrary, problems: list, checker, near: int = 16, ran
     rng = np.random.default_rng(seed)
     X = library.features
     n = len(library)
-    before = library.weights.copy()
-    pairs, labels = [], []
+    equal = library.weights.copy()
     cache: dict[tuple[int, int], bool] = {}
 
     def works(i: int, j: int) -> bool:
@@ -238,79 +244,98 @@ def fit(library: ExperienceLibrary, problems: list, checker, near: int = 16, ran
             cache[(i, j)] = any(chain_valid(checker, p.start, c, p.goal) for c in library.chains([j], p.start, p.goal))
         return cache[(i, j)]
 
+    candidates: list[np.ndarray] = []
     for i in tqdm(range(n), desc="fit retrieval", unit="problem", disable=not progress):
         checker.set_scene(problems[i].scene)
-        d = library.distances(X[i], before)
+        d = library.distances(X[i], equal)
         d[i] = np.inf
         order = np.argsort(d, kind="stable")[:min(near, n - 1)]
         others = np.setdiff1d(np.arange(n), np.r_[order, i])
-        extra = rng.choice(others, size=min(random, len(others)), replace=False) if len(others) else []
-        for j in (*order, *extra):
-            pairs.append((i, int(j)))
-            labels.append(works(i, int(j)))
-    if len(pairs) < 2 or len(set(labels)) < 2:  # nothing to learn from: keep the equal weights
-        library.fit_report = {"pairs": len(pairs), "valid_share": float(np.mean(labels)) if labels else 0.0,
-                              "fitted": False, "seconds": time.perf_counter() - t0}
+        extra = rng.choice(others, size=min(random, len(others)), replace=False) if len(others) else np.zeros(0, int)
+        candidates.append(np.r_[order, extra].astype(int))
+        for j in candidates[-1]:
+            works(i, int(j))
+    labels = [np.array([cache[(i, int(j))] for j in candidates[i]]) for i in range(n)]
+    report = {"pairs": len(cache), "valid_share": float(np.mean(list(cache.values()))) if cache else 0.0}
+    held = rng.random(n) < holdout
+    informative = [i for i in range(n) if not held[i] and labels[i].any() and not labels[i].all()]
+    if len(informative) < 2 or not held.any() or not equal.any():
+        library.fit_report = {**report, "fitted": False, "kept": "equal", "seconds": time.perf_counter() - t0}
         return library
-    index = np.array(pairs)
-    phi = ((X[index[:, 0]] - X[index[:, 1]]) / library.scale) ** 2
-    y = np.array(labels, dtype=float)
-    active = np.flatnonzero(before > 0)
-    phi_a = phi[:, active]
+    # parameters: one weight per start joint, one per goal joint, one shared by the scene features
+    # (the scene has tens of dimensions and a library a few hundred problems: one each would overfit)
+    dof = library.starts.shape[1]
+    tie = np.zeros((X.shape[1], 2 * dof + 1))
+    tie[np.arange(2 * dof), np.arange(2 * dof)] = 1.0
+    tie[2 * dof:, 2 * dof] = 1.0
+    tie *= (equal > 0)[:, None]
+    phis = [(((X[candidates[i]] - X[i]) / library.scale) ** 2) @ tie for i in informative]
+    valid = [labels[i] for i in informative]
+    theta0 = np.array([*equal[:2 * dof], equal[2 * dof:].max(initial=0.0)])
 
     def loss(theta):
-        w, b = theta[:-1], theta[-1]
-        z = b - phi_a @ w
-        p = 1 / (1 + np.exp(-z))
-        ll = np.logaddexp(0, -z) * y + np.logaddexp(0, z) * (1 - y)
-        grad_z = p - y  # d loss / d z
-        reg = 1e-3
-        return (ll.mean() + reg * w @ w,
-                np.r_[-(phi_a.T @ grad_z) / len(y) + 2 * reg * w, grad_z.mean()])
+        total, grad = 1e-3 * theta @ theta, 2e-3 * theta
+        for phi, y in zip(phis, valid):
+            z = -(phi @ theta)
+            z -= z.max()
+            e = np.exp(z)
+            q = e * y
+            total += (np.log(e.sum()) - np.log(q.sum())) / len(phis)
+            grad += ((q / q.sum()) @ phi - (e / e.sum()) @ phi) / len(phis)
+        return total, grad
 
-    theta0 = np.r_[before[active], 0.0]
-    result = minimize(loss, theta0, jac=True, method="L-BFGS-B", bounds=[(0, None)] * len(active) + [(None, None)])
-    weights = np.zeros_like(before)
-    weights[active] = result.x[:-1]
-    if not weights.any():  # a degenerate fit ranks nothing: keep the equal weights
-        weights = before
-    library.weights, library.bias = weights, float(result.x[-1])
-    top_before, top_after = _nearest_works(library, before, works, checker, problems), None
-    top_after = _nearest_works(library, weights, works, checker, problems)
+    result = minimize(loss, theta0, jac=True, method="L-BFGS-B", bounds=[(0, None)] * len(theta0))
+    fitted = tie @ result.x
+    checked = np.flatnonzero(held)
+    share_equal = _nearest_works(library, equal, works, checker, problems, checked)
+    share_fitted = _nearest_works(library, fitted, works, checker, problems, checked) if fitted.any() else 0.0
+    kept = "fitted" if share_fitted >= share_equal else "equal"
+    library.weights = fitted if kept == "fitted" else equal
     library.fit_report = {
-        "pairs": len(pairs), "valid_share": float(y.mean()), "fitted": True, "loss": float(result.fun),
-        "nearest_valid_equal_weights": top_before, "nearest_valid_fitted": top_after,
+        **report, "fitted": True, "kept": kept, "loss": float(result.fun), "held_out": int(len(checked)),
+        "nearest_valid_equal_weights": share_equal, "nearest_valid_fitted": share_fitted,
         "seconds": time.perf_counter() - t0,
     }
     return library
 
 
-def _nearest_works(library, weights, works, checker, problems) -> float:
-    """Leave-one-out: the share of experiences whose nearest other experience (under ``weights``) has a
-    re-targeted chain valid in its scene."""
+def _nearest_works(library, weights, works, checker, problems, which, k: int = NEAREST) -> float:
+    """The share of experiences ``which`` with a re-targeted chain valid in their scene among their
+    ``k`` nearest other experiences under ``weights`` (leave-one-out; what the planner tries)."""
     X = library.features
     hits = 0
-    for i in range(len(library)):
+    for i in which:
         d = library.distances(X[i], weights)
         d[i] = np.inf
         checker.set_scene(problems[i].scene)
-        hits += works(i, int(np.argmin(d)))
-    return hits / len(library)
+        hits += any(works(int(i), int(j)) for j in np.argsort(d, kind="stable")[:k])
+    return hits / max(len(which), 1)
 
 
 class RetrievalSampler:
     """The sampler of one query for ``planners.plan`` (the lazy-roadmap route): ``chains`` holds the
     re-targeted chains of the ``k`` nearest experiences (found when it is built: build it inside the
-    timed query), ``draw(n)`` uniform configurations in the joint limits (the roadmap's later rounds)."""
+    timed query); ``draw(n)`` serves the roadmap's later rounds: a share ``local`` of the draws near the
+    chains' states (Gaussian, ``spread`` rad per joint, clipped to the limits: repairs of a chain that
+    is blocked somewhere), the rest uniform in the joint limits (which keeps the roadmap complete)."""
 
-    def __init__(self, library: ExperienceLibrary, robot, start, goal, scene, k: int = NEAREST, seed: int = 0):
+    def __init__(self, library: ExperienceLibrary, robot, start, goal, scene, k: int = NEAREST, seed: int = 0,
+                 local: float = 0.5, spread: float = 0.25):
         self.robot, self.rng = robot, np.random.default_rng(seed)
+        self.local, self.spread = local, spread
         self.retrieved = library.nearest(start, goal, scene, k)
         self.chains = library.chains(self.retrieved, start, goal)
+        self._states = np.vstack(self.chains) if self.chains else np.zeros((0, robot.dof))
 
     def draw(self, n: int) -> np.ndarray:
-        """(n, dof) rad, uniform in the joint limits."""
-        return self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
+        """(n, dof) rad inside the joint limits."""
+        out = self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
+        if len(self._states):
+            near = self.rng.random(n) < self.local
+            picks = self._states[self.rng.integers(len(self._states), size=int(near.sum()))]
+            jitter = self.rng.normal(0.0, self.spread, size=picks.shape)
+            out[near] = np.clip(picks + jitter, self.robot.lower, self.robot.upper)
+        return out
 
 
 __all__ = ["CORNER_TOLERANCE", "ExperienceLibrary", "LibraryFileError", "NEAREST", "RetrievalSampler",

@@ -55,16 +55,25 @@ def lazy_chain(checker, sampler, start: np.ndarray, goal: np.ndarray, resolution
     node_state = [_VALID, _VALID]  # a list: the search reads it element by element
     edge_state: dict[tuple[int, int], int] = {}
     extra: list[tuple[int, int]] = []  # the seed chains' own edges
+    seeds = [[0, 1]]  # the straight segment, then each seed chain, tried in order before any search
     for chain in chains:
         chain = np.asarray(chain, dtype=float).reshape(-1, len(start))
         if not len(chain):
             continue
         ids = [0, *range(len(nodes), len(nodes) + len(chain)), 1]
         extra += list(zip(ids[:-1], ids[1:]))
+        seeds.append(ids)
         nodes = np.vstack([nodes, chain])
         node_state += [_UNKNOWN] * len(chain)
     for draws in (0, *rounds):
-        if draws:
+        if not draws:
+            graph = _graph(nodes, neighbours, edge_state, extra)
+            for ids in seeds:
+                stats.chains += 1
+                if (_check_nodes(checker, nodes, ids, node_state, stats)
+                        and _check_edges(checker, nodes, ids, edge_state, graph, resolution, stats)):
+                    return nodes[ids]
+        else:
             drawn = np.asarray(sampler.draw(draws), dtype=float).reshape(-1, len(start))
             stats.drawn += len(drawn)
             nodes = np.vstack([nodes, drawn])

@@ -20,6 +20,7 @@ from cellplan.common import Parser, fail, prog
 from envs import BACKENDS, make_checker
 from learning.dataset import DatasetError
 from learning.problem_set_learning import make_set_dataset, make_set_library
+from learning.retrieval import NEAREST
 from planners.problem_files import ProblemSetError, load_problem_set
 
 
@@ -53,9 +54,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{prog()}: interrupted; no library was written", file=sys.stderr)
         return 130
     report = library.fit_report
-    fitted = (f"nearest experience's path valid as is (leave-one-out) {report['nearest_valid_equal_weights']:.0%} "
-              f"with equal weights, {report['nearest_valid_fitted']:.0%} fitted" if report.get("fitted")
-              else "weights not fitted (the labels held one class only)")
+    fitted = (f"on {report['held_out']} held-out training problems one of the {NEAREST} nearest experiences' paths is valid as is for "
+              f"{report['nearest_valid_equal_weights']:.0%} with equal weights, {report['nearest_valid_fitted']:.0%} "
+              f"fitted; kept {report['kept']}" if report.get("fitted")
+              else "weights not fitted (too few problems with both valid and invalid neighbours): equal weights")
     print(f"{len(library)} experiences ({problem_set.family}); labelling {labelled:.1f} s, fit {report['seconds']:.1f} s "
           f"on {report['pairs']} pairs ({report['valid_share']:.0%} valid); {fitted}; wrote {out / 'library.npz'}")
     return 0
