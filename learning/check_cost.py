@@ -42,15 +42,17 @@ def blocked_problems(problem_set, count: int | None, robot) -> list:
 
 
 def sweep(problem_set, robot, learned=None, library=None, costs=(0, 1, 10, 100, 1000), count: int | None = None,
-          time_limit: float = 5.0, bullet: bool = True, progress: bool = True, probe: int = 200) -> list[dict]:
-    """One record per (checker, method) over the set's blocked problems among its first ``count``:
+          time_limit: float = 5.0, bullet: bool = True, progress: bool = True, probe: int = 200,
+          blocked: int | None = None) -> list[dict]:
+    """One record per (checker, method) over the set's blocked problems among its first ``count`` (the
+    first ``blocked`` of them, all by default):
     ``checker`` ("fast +C us" or "bullet"), ``added_us``, ``measured_us`` (wall time of one check),
     the method's ``success_rate``, ``solution_time_median`` (s, over all problems, failures at their
     full time), ``checks_median`` (over solved ones) and the per-problem outcomes."""
     for model in (learned, library):
         if model is not None:
             check_held_out(model, problem_set, count)
-    problems = blocked_problems(problem_set, count, robot)
+    problems = blocked_problems(problem_set, count, robot)[:blocked]
     if not problems:
         raise ValueError(f"{problem_set.folder}: none of its first {count or len(problem_set.problems)} problems "
                          "has a blocked straight segment")

@@ -119,7 +119,8 @@ def retrieval_method(library, k: int = 4) -> Method:
     def run(world, problem, seed, time_limit):
         sampler = RetrievalSampler(library, world.robot, problem.start, problem.goal, world.scene, k=k, seed=seed)
         return plan(world, problem.start, problem.goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
-                    sampler=sampler), f"retrieved {sampler.retrieved.tolist()}"
+                    sampler=sampler), ("straight segment free, nothing retrieved" if sampler.retrieved is None
+                                       else f"retrieved experiences {sampler.retrieved.tolist()}")
 
     return run
 

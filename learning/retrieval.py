@@ -314,7 +314,7 @@ def _nearest_works(library, weights, works, checker, problems, which, k: int = N
 
 class RetrievalSampler:
     """The sampler of one query for ``planners.plan`` (the lazy-roadmap route): ``chains`` holds the
-    re-targeted chains of the ``k`` nearest experiences (found when it is built: build it inside the
+    re-targeted chains of the ``k`` nearest experiences (retrieved when first asked for: inside the
     timed query); ``draw(n)`` serves the roadmap's later rounds: a share ``local`` of the draws near the
     chains' states (Gaussian, ``spread`` rad per joint, clipped to the limits: repairs of a chain that
     is blocked somewhere), the rest uniform in the joint limits (which keeps the roadmap complete)."""
@@ -323,9 +323,21 @@ class RetrievalSampler:
                  local: float = 0.5, spread: float = 0.25):
         self.robot, self.rng = robot, np.random.default_rng(seed)
         self.local, self.spread = local, spread
-        self.retrieved = library.nearest(start, goal, scene, k)
-        self.chains = library.chains(self.retrieved, start, goal)
-        self._states = np.vstack(self.chains) if self.chains else np.zeros((0, robot.dof))
+        self._query = (library, np.asarray(start, float), np.asarray(goal, float), scene, k)
+        self.retrieved: np.ndarray | None = None  # the experiences' indices, once retrieved
+        self._chains: list[np.ndarray] | None = None
+        self._states = np.zeros((0, robot.dof))
+
+    @property
+    def chains(self) -> list[np.ndarray]:
+        """The re-targeted chains of the nearest experiences, retrieved on first use (the lazy roadmap
+        asks only once the straight segment is blocked)."""
+        if self._chains is None:
+            library, start, goal, scene, k = self._query
+            self.retrieved = library.nearest(start, goal, scene, k)
+            self._chains = library.chains(self.retrieved, start, goal)
+            self._states = np.vstack(self._chains) if self._chains else self._states
+        return self._chains
 
     def draw(self, n: int) -> np.ndarray:
         """(n, dof) rad inside the joint limits."""

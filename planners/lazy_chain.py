@@ -42,20 +42,28 @@ class ChainStats:
 
 def lazy_chain(checker, sampler, start: np.ndarray, goal: np.ndarray, resolution: float,
                rounds: tuple[int, ...] = (64, 192), neighbours: int = 8, max_chains: int = 200,
-               stats: ChainStats | None = None, chains=()) -> np.ndarray | None:
+               stats: ChainStats | None = None, chains=None) -> np.ndarray | None:
     """The chain (k, dof) rad from exactly ``start`` to exactly ``goal`` whose segments are valid at
     ``resolution`` rad, or None when the drawn configurations hold none (or ``max_chains`` were tried).
 
     The straight segment is tried first, before anything is drawn; then each round of ``rounds`` draws
     that many configurations from ``sampler`` into the roadmap (what was found invalid stays known).
     ``chains``: seed chains, each (m, dof) rad of interior states, joined start -> states -> goal in the
-    first roadmap (with the straight segment, before any draw)."""
+    first roadmap and tried in order right after the straight segment, before any draw; None (the
+    default): the sampler's ``chains`` attribute when it has one, read only once the straight segment
+    is found blocked."""
     stats = stats if stats is not None else ChainStats()
+    # the straight segment first: nothing is drawn nor retrieved for a query whose segment is free
+    stats.chains += 1
+    stats.edge_checks += 1
+    if segment_valid(checker, np.asarray(start, float), np.asarray(goal, float), resolution):
+        return np.vstack([start, goal]).astype(float)
+    chains = getattr(sampler, "chains", ()) if chains is None else chains
     nodes = np.vstack([start, goal]).astype(float)
     node_state = [_VALID, _VALID]  # a list: the search reads it element by element
-    edge_state: dict[tuple[int, int], int] = {}
+    edge_state: dict[tuple[int, int], int] = {(0, 1): _INVALID}
     extra: list[tuple[int, int]] = []  # the seed chains' own edges
-    seeds = [[0, 1]]  # the straight segment, then each seed chain, tried in order before any search
+    seeds = []  # each seed chain, tried in order before any search
     for chain in chains:
         chain = np.asarray(chain, dtype=float).reshape(-1, len(start))
         if not len(chain):
@@ -66,19 +74,18 @@ def lazy_chain(checker, sampler, start: np.ndarray, goal: np.ndarray, resolution
         nodes = np.vstack([nodes, chain])
         node_state += [_UNKNOWN] * len(chain)
     for draws in (0, *rounds):
-        if not draws:
-            graph = _graph(nodes, neighbours, edge_state, extra)
-            for ids in seeds:
-                stats.chains += 1
-                if (_check_nodes(checker, nodes, ids, node_state, stats)
-                        and _check_edges(checker, nodes, ids, edge_state, graph, resolution, stats)):
-                    return nodes[ids]
-        else:
+        if draws:
             drawn = np.asarray(sampler.draw(draws), dtype=float).reshape(-1, len(start))
             stats.drawn += len(drawn)
             nodes = np.vstack([nodes, drawn])
             node_state += [_UNKNOWN] * len(drawn)
         graph = _graph(nodes, neighbours, edge_state, extra)
+        if not draws:
+            for ids in seeds:
+                stats.chains += 1
+                if (_check_nodes(checker, nodes, ids, node_state, stats)
+                        and _check_edges(checker, nodes, ids, edge_state, graph, resolution, stats)):
+                    return nodes[ids]
         chain = _search(checker, nodes, node_state, graph, edge_state, resolution, max_chains, stats)
         if chain is not None:
             return chain

@@ -197,8 +197,7 @@ def solve_by_lazy_chain(request: PlanRequest) -> Plan:
     t0, checks0 = time.perf_counter(), request.checks()
     start, goal = request.start, request.goals[0]
     stats = ChainStats()
-    chain = lazy_chain(request.checker, request.sampler, start, goal, request.resolution, stats=stats,
-                       chains=getattr(request.sampler, "chains", ()))
+    chain = lazy_chain(request.checker, request.sampler, start, goal, request.resolution, stats=stats)
     elapsed, planning_checks = time.perf_counter() - t0, request.checks() - checks0
     tried = f"{stats.chains} chains tried over {stats.drawn} sampled configurations"
     if chain is None:

@@ -2,7 +2,7 @@
 retrieval against the cost of one validity check, on the blocked test problems of each family.
 
     python scripts/check_cost.py --bench out/mbm --families box,table_pick --costs 0,1,10,100,1000 \\
-        --problems 30 --time 5 --json out/check_cost.json
+        --blocked 12 --time 5 --json out/check_cost.json
 
 --bench is a bench_problem_sets.py output folder (per family FAMILY/test, FAMILY/model/sampler.pt and
 FAMILY/model/library.npz). Each cost is the fast backend with that many microseconds of busy wait
@@ -46,13 +46,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--costs", default="0,1,10,100,1000", help="added us per check, comma-separated")
     parser.add_argument("--bullet", action="store_true", help="also plan with PyBullet (a real point)")
     parser.add_argument("--problems", type=int, default=None, help="the first N test problems (default all)")
+    parser.add_argument("--blocked", type=int, default=None,
+                        help="at most N blocked problems per family (the first; default all)")
     parser.add_argument("--time", type=float, default=5.0, help="time limit per query, s")
     parser.add_argument("--json", required=True, help="JSON file to write (the plot goes beside it)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars on stderr")
     args = parser.parse_args(argv)
     costs = _costs(args.costs)
-    if (args.problems is not None and args.problems < 1) or not args.time > 0:
-        fail("--problems must be at least 1 and --time positive")
+    if any(n is not None and n < 1 for n in (args.problems, args.blocked)) or not args.time > 0:
+        fail("--problems and --blocked must be at least 1 and --time positive")
     out_json_or_fail(args.json, "--json")
     records = []
     try:
@@ -63,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
             learned = LearnedSampler.load(folder / "model" / "sampler.pt", robot)
             library = ExperienceLibrary.load(folder / "model" / "library.npz", robot)
             records += sweep(problem_set, robot, learned, library, costs, args.problems, args.time, args.bullet,
-                             progress=not args.quiet)
+                             progress=not args.quiet, blocked=args.blocked)
     except (ValueError, SamplerFileError, LibraryFileError, ProblemSetError) as exc:
         fail(str(exc))
     except KeyboardInterrupt:
@@ -76,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{g['family']:<18}{g['checker']:<16}{g['measured_us']:>9.1f} us  {g['best_learned']:<22}"
               f"x{g['vs_rrtconnect']:.2f} vs RRTConnect  x{g['vs_lazy_roadmap']:.2f} vs lazy roadmap"
               f"{'' if g['success_at_least'] else '  (lower success)'}")
-    settings = {k: getattr(args, k) for k in ("bench", "families", "bullet", "problems", "time")}
+    settings = {k: getattr(args, k) for k in ("bench", "families", "bullet", "problems", "blocked", "time")}
     settings["costs"] = costs
     write_json(args.json, {"settings": settings, "machine": machine_info(), "records": records, "speedups": gains})
     picture = plot(records, os.path.splitext(args.json)[0] + ".png")
