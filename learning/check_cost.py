@@ -6,7 +6,7 @@ and with PyBullet as a real point.
 A method that needs fewer checks gains on one that needs more as checks get dearer: at cost c per check
 a query takes about (its fixed overhead) + (its checks) x (c + the checker's own cost), so the
 learned methods, whose network inference or retrieval is a fixed overhead, win past the cost where
-their saved checks outweigh it. Each point's per-check cost is measured (``measure_cost``: the mean
+their saved checks outweigh it. Each point's per-check cost is measured (``measure_cost``: the median
 ``is_valid`` call over random configurations in the first problem's scene), not assumed.
 """
 
@@ -99,13 +99,13 @@ def speedups(records: list[dict]) -> list[dict]:
 def text_table(records: list[dict]) -> str:
     """The sweep as fixed-width text: one line per (family, checker), per method median s and checks."""
     methods = [m for m in SWEEP_METHODS if any(r["method"] == m for r in records)]
-    head = f"{'family':<18}{'checker':<16}{'us/check':>9}" + "".join(f"{m:>22}" for m in methods)
-    lines = [head, f"{'':<43}" + "".join(f"{'success  med s  checks':>22}" for _ in methods)]
+    head = f"{'family':<18}{'checker':<16}{'us/check':>9}" + "".join(f"{m:>25}" for m in methods)
+    lines = [head, f"{'':<43}" + "".join(f"{'success  med s  checks':>25}" for _ in methods)]
     keys = sorted({(r["family"], r["checker"], r["measured_us"]) for r in records}, key=lambda k: (k[0], k[2]))
     for family, checker, measured in keys:
         rows = {r["method"]: r for r in records if r["family"] == family and r["checker"] == checker}
-        cells = "".join(f"{rows[m]['success_rate']:>9.0%}{rows[m]['solution_time_median']:>7.3f}"
-                        f"{rows[m]['checks_median']:>6.0f}" if m in rows else f"{'-':>22}" for m in methods)
+        cells = "".join(f"{rows[m]['success_rate']:>10.0%}{rows[m]['solution_time_median']:>8.3f}"
+                        f"{rows[m]['checks_median']:>7.0f}" if m in rows else f"{'-':>25}" for m in methods)
         lines.append(f"{family:<18}{checker:<16}{measured:>9.1f}{cells}")
     return "\n".join(lines)
 

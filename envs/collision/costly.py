@@ -115,16 +115,18 @@ class CostlyChecker:
 
 
 def measure_cost(checker: CollisionChecker, configurations: np.ndarray, repeats: int = 3) -> float:
-    """Wall time of one ``is_valid`` call (us), the median over ``repeats`` passes of the mean over
-    ``configurations`` ((m, n) rad) in the checker's current scene."""
+    """Wall time of one ``is_valid`` call (us): the median over ``repeats`` passes over
+    ``configurations`` ((m, n) rad, the checker's current scene) of each call's time, so that the
+    moments another process held the core (milliseconds on a shared machine) do not count."""
     Q = np.asarray(configurations, dtype=float)
     times = []
+    clock = time.perf_counter_ns
     for _ in range(repeats):
-        t0 = time.perf_counter()
         for q in Q:
+            t0 = clock()
             checker.is_valid(q)
-        times.append((time.perf_counter() - t0) / max(len(Q), 1))
-    return float(np.median(times) * 1e6)
+            times.append(clock() - t0)
+    return float(np.median(times) / 1000) if times else float("nan")
 
 
 __all__ = ["CostlyChecker", "measure_cost"]
