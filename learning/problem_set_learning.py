@@ -115,7 +115,7 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
             ok = bool(result.solved and result.exact)
         _atomic_save(out / "problems" / f"p{k:06d}.npz", {
             "index": k, "scene_seed": seed, "found": blocked[k], "solved": ok, "exact": bool(result and result.exact),
-            "start": problem.start, "goal": problem.goal, "path": np.asarray(result.path) if ok else np.zeros((0, 6)),
+            "start": problem.start, "goal": problem.goal, "path": np.asarray(result.path) if ok else np.zeros((0, len(problem.start))),
             "planning_time": float(result.planning_time) if result else 0.0, "checks": int(result.checks) if result else 0,
             "occupancy": occupancy(problem.scene, grid).astype(np.uint8),
             **({"object_features": object_pose_features(problem.scene, names)} if names else {}),

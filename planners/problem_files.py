@@ -100,6 +100,45 @@ def write_problem_set(out: str | os.PathLike, problems: list[Problem], skipped: 
     return manifest
 
 
+def write_published_set(out: str | os.PathLike, problems: list, family: str, seed: int, source: str,
+                        robot_name: str, asked: int) -> dict:
+    """Write MotionBenchMaker's published problems (``planners.mbm_problems.MbmProblem``: scene, start,
+    goal in the robot's group order) as a problem-set folder ``out`` of this module's layout (tag
+    "published", no queries, the published index as ``index``), so that training and comparison read
+    them as they read generated sets. ``seed`` labels the split (sets of different seeds share no
+    problem when the caller splits them so); ``source`` names where they came from. Returns the manifest."""
+    import yaml
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob("problem_*.yaml"):
+        old.unlink()
+    digest = hashlib.sha256()
+    names = []
+    for problem in problems:
+        record = {"format": FORMAT, "family": family, "index": int(problem.index), "seed": int(seed),
+                  "robot": robot_name, "tag": "published", "start": [float(v) for v in problem.start],
+                  "goal": [float(v) for v in problem.goal], "start_query": None, "goal_query": None,
+                  "world_offset": np.eye(4).tolist(), "source": os.path.basename(problem.request),
+                  "scene": moveit.to_message(problem.scene)}
+        path = out / f"problem_{problem.index:04d}.yaml"
+        text = yaml.safe_dump(record, sort_keys=False, default_flow_style=None, width=120)
+        with atomic_path(path) as tmp, open(tmp, "w") as fh:
+            fh.write(text)
+        digest.update(path.name.encode())
+        digest.update(text.encode())
+        names.append(path.name)
+    manifest = {
+        "format": FORMAT, "family": family, "robot": robot_name, "seed": int(seed), "files": {},
+        "source": source, "placement": None, "start": "published", "asked": asked, "written": len(problems),
+        "skipped": {}, "valid_fraction": len(problems) / asked if asked else 0.0, "problems": names,
+    }
+    manifest["hash"] = _manifest_fields(digest, manifest)
+    with atomic_path(out / "manifest.json") as tmp, open(tmp, "w") as fh:
+        json.dump(manifest, fh, indent=2)
+    return manifest
+
+
 @dataclass
 class StoredProblem:
     """A problem read back: its record (see ``problem_record``), the scene, start and goal (rad), and

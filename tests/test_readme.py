@@ -196,7 +196,8 @@ def test_every_code_block_of_the_readme_runs_as_written(scratch, monkeypatch):
     # What the blocks promise, checked on what they wrote.
     for name in ("out/validPath.csv", "out/trajectory.csv", "validPath.csv", "p.csv", "trajectory.csv",
                  "out/bench/thesis/cellplan.json", "models/shelf/sampler.pt", "models/policy/model.zip",
-                 "out/compare_shelf.json", "out/compare_reachin.json", "run.viser", "run.html"):
+                 "out/compare_shelf.json", "out/compare_reachin.json", "run.viser", "run.html",
+                 "models/small/library.npz", "out/small_retrieval.json", "out/check_cost.json", "out/check_cost.png"):
         assert (scratch / name).is_file(), name
     assert [c.split()[:2] for _, c, _ in skipped if c.startswith("make")] == [["make", "test"]]
     # the training and its evaluation ran at the sizes asked for (quick or as written)

@@ -26,6 +26,34 @@ from planners.problem_sets import START_MODES, ProblemSpec, generate, parse_plac
 from scenes import SceneFileError, mbm
 
 
+def _published(args) -> int:
+    """--mbm: one family's published problems, split by --split and --seed, as a problem set."""
+    from planners.mbm_problems import MbmError, read_folder, source_folder
+    from planners.problem_files import write_published_set
+
+    if args.family is None or args.split is None or args.seed not in (0, 1) or args.split < 1:
+        fail("--mbm needs --family, --split N (at least 1) and --seed 0 (the first N problems) or 1 (the rest)")
+    out_dir_or_fail(args.out, "--out")
+    try:
+        robot = Robot.load(args.robot)
+        folder = source_folder(args.mbm)
+        problems = [p for p in read_folder(folder, robot) if p.family == args.family]
+        if not problems:
+            fail(f"{args.mbm}: no problems of family {args.family!r}")
+        problems.sort(key=lambda p: p.index)
+        chosen = problems[:args.split] if args.seed == 0 else problems[args.split:]
+        if not chosen:
+            fail(f"{args.family}: --split {args.split} leaves no problem for seed {args.seed} "
+                 f"(the family has {len(problems)})")
+        manifest = write_published_set(args.out, chosen, args.family, args.seed, f"{args.mbm} (split {args.split})",
+                                       robot.name, len(chosen))
+    except (ValueError, MbmError, OSError) as exc:
+        fail(str(exc))
+    print(f"{args.out}: {manifest['written']} published {args.family} problems for {robot.name} (seed {args.seed} "
+          f"of split {args.split}); hash {manifest['hash'][:12]}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--family", default=None, help=f"shipped family: {', '.join(mbm.FAMILIES)}")
@@ -35,12 +63,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--placement", default=None, help="'x y z yaw_deg' (m, degrees) or a family name")
     parser.add_argument("--start", default="ready", choices=START_MODES,
                         help="goal-only query files: start at the robot's ready pose, or at another goal query")
-    parser.add_argument("--problems", type=int, required=True, help="problems to draw (skipped ones are counted)")
+    parser.add_argument("--problems", type=int, default=None, help="problems to draw (skipped ones are counted)")
     parser.add_argument("--seed", type=int, required=True)
     parser.add_argument("--robot", default="irb140")
     parser.add_argument("--checker", "--backend", dest="backend", default="fast", choices=BACKENDS, help="collision checker")
+    parser.add_argument("--mbm", default=None, metavar="SOURCE",
+                        help="published MotionBenchMaker problems (a folder, an archive, or 'published') instead of drawing")
+    parser.add_argument("--split", type=int, default=None,
+                        help="(--mbm) seed 0: the family's first N problems; seed 1: the rest")
     parser.add_argument("--out", required=True, help="output folder")
     args = parser.parse_args(argv)
+    if args.mbm is not None:
+        return _published(args)
+    if args.problems is None:
+        fail("give --problems (how many to draw), or --mbm to write published problems")
     if args.problems < 1 or args.seed < 0:
         fail("--problems must be at least 1 and --seed non-negative")
     out_dir_or_fail(args.out, "--out")
