@@ -28,7 +28,7 @@ from scenes import SceneFileError, mbm
 
 def _published(args) -> int:
     """--mbm: one family's published problems, split by --split and --seed, as a problem set."""
-    from planners.mbm_problems import MbmError, read_folder, source_folder
+    from planners.mbm_problems import MbmError, family_folders, family_name, read_folder
     from planners.problem_files import write_published_set
 
     if args.family is None or args.split is None or args.seed not in (0, 1) or args.split < 1:
@@ -36,10 +36,10 @@ def _published(args) -> int:
     out_dir_or_fail(args.out, "--out")
     try:
         robot = Robot.load(args.robot)
-        folder = source_folder(args.mbm)
-        problems = [p for p in read_folder(folder, robot) if p.family == args.family]
-        if not problems:
+        folders = [f for f in family_folders(args.mbm) if family_name(f) == args.family]
+        if not folders:
             fail(f"{args.mbm}: no problems of family {args.family!r}")
+        problems = [p for folder in folders for p in read_folder(folder, robot)]
         problems.sort(key=lambda p: p.index)
         chosen = problems[:args.split] if args.seed == 0 else problems[args.split:]
         if not chosen:
