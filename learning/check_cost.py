@@ -49,9 +49,9 @@ def sweep(problem_set, robot, learned=None, library=None, costs=(0, 1, 10, 100, 
     ``checker`` ("fast +C us" or "bullet"), ``added_us``, ``measured_us`` (wall time of one check),
     the method's ``success_rate``, ``solution_time_median`` (s, over all problems, failures at their
     full time), ``checks_median`` (over solved ones) and the per-problem outcomes."""
-    for model in (learned, library):
+    for model, what in ((learned, "sampler"), (library, "experience library")):
         if model is not None:
-            check_held_out(model, problem_set, count)
+            check_held_out(model, problem_set, count, what)
     problems = blocked_problems(problem_set, count, robot)[:blocked]
     if not problems:
         raise ValueError(f"{problem_set.folder}: none of its first {count or len(problem_set.problems)} problems "

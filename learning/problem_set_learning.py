@@ -157,12 +157,13 @@ def make_set_library(problem_set: ProblemSet, dataset: str | os.PathLike, checke
     return fit(library, chosen, checker, progress=progress)
 
 
-def check_held_out(learned, problem_set: ProblemSet, count: int | None) -> None:
-    """Refuse a test set the sampler or library was trained on (overlapping scene seeds)."""
+def check_held_out(learned, problem_set: ProblemSet, count: int | None, what: str = "sampler") -> None:
+    """Refuse a test set the sampler (or the experience library, ``what``) was trained on (overlapping
+    scene seeds)."""
     lo, hi = learned.train_scene_seeds
     first, last = set_seed_range(problem_set, count)
     if lo < last and first < hi:
-        raise ValueError(f"the sampler was trained on problems {lo}..{hi - 1}, which overlap this set's {first}..{last - 1}; "
+        raise ValueError(f"the {what} was trained on problems {lo}..{hi - 1}, which overlap this set's {first}..{last - 1}; "
                          "test on a set made with another --seed")
 
 
@@ -173,9 +174,9 @@ def compare_set(problem_set: ProblemSet, checker, time_limit: float, learned: Le
     ``library``; with a library, "retrieval+RRTConnect", and the uniform lazy roadmap beside it).
     Returns the rows over all problems and over the blocked ones only (those whose straight segment
     start -> goal is in collision at the planning resolution: where a planner must search)."""
-    for model in (learned, library):
+    for model, what in ((learned, "sampler"), (library, "experience library")):
         if model is not None:
-            check_held_out(model, problem_set, count)
+            check_held_out(model, problem_set, count, what)
     chosen = problem_set.problems[:count]
     if not chosen:
         raise ValueError(f"{problem_set.folder}: the problem set is empty")

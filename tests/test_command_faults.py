@@ -73,6 +73,7 @@ UNWRITABLE_CASES = {
     "export": lambda f, ro: ["export", f / "trajectory.csv", "--rapid", "ok.mod", "--ros", ro / "x.yaml"],
     "compare": lambda f, ro: ["compare", "--family", "table", "--problems", "1", "--time", "1", "--json", ro / "c.json"],
     "make-problems": lambda f, ro: ["make-problems", "--family", "box", "--problems", "1", "--seed", "0", "--out", ro / "xx"],
+    "train-retrieval": lambda f, ro: ["train-retrieval", "--problem-set", f, "--problems", "1", "--out", ro / "r"],
     "demo": lambda f, ro: ["demo", "--out", ro / "d"],
     "benchmark": lambda f, ro: ["benchmark", "--scene", "table", "--start", f / "start", "--goal", f / "goal",
                                 "--runs", "1", "--out", ro / "b"],

@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from cellplan.common import Parser, fail, prog
+from cellplan.common import Parser, fail, out_dir_or_fail, prog
 
 from envs import BACKENDS, make_checker
 from learning.dataset import DatasetError
@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.problems < 1:
         fail("--problems must be at least 1")
+    out_dir_or_fail(args.out, "--out")
     out = Path(args.out)
     try:
         problem_set = load_problem_set(args.problem_set)
