@@ -19,10 +19,11 @@ Re-targeting. An experience's interior corners p_1 .. p_{m-1} become two candida
 start s to the new goal g: as they are, and shifted, p_k + (1 - t_k)(s - s_j) + t_k (g - g_j) (t_k the
 share of the path's length up to p_k), which bends the whole path onto the new ends.
 
-The planner (``RetrievalSampler`` with ``planners.plan``): the k nearest experiences' chains seed the
-lazy roadmap (``planners.lazy_chain``: the straight segment first, then those chains and whatever
-mix of their states and edges is shortest, checked lazily), then rounds of uniform samples join the
-same roadmap, then plain RRTConnect. Retrieval runs inside the timed query.
+The planner (``RetrievalSampler`` with ``planners.plan``): the lazy roadmap (``planners.lazy_chain``)
+tries the straight segment; only then are the k nearest experiences retrieved, and their chains
+tried in turn (nodes, then segments), then the shortest mix of their states and edges, checked
+lazily; then rounds of samples (half near the chains' states, half uniform) join the same roadmap;
+then plain RRTConnect. Retrieval runs inside the timed query.
 """
 
 from __future__ import annotations
