@@ -124,7 +124,7 @@ def plot(records: list[dict], path: str) -> str:
     families = sorted({r["family"] for r in records})
     fig, axes = plt.subplots(1, len(families), figsize=(4.2 * len(families), 3.6), squeeze=False)
     for ax, family in zip(axes[0], families):
-        for k, method in enumerate(m for m in SWEEP_METHODS if any(r["method"] == m for r in records)):
+        for method in [m for m in SWEEP_METHODS if any(r["method"] == m for r in records)]:
             rows = sorted((r for r in records if r["family"] == family and r["method"] == method),
                           key=lambda r: r["measured_us"])
             fast = [r for r in rows if r["backend"] == "fast"]
