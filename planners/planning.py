@@ -189,7 +189,8 @@ def _solve_on(request: PlanRequest, setup) -> Plan:
 
 def solve_by_lazy_chain(request: PlanRequest) -> Plan:
     """Seeding for planners that take no sampler: a lazy roadmap over the request's sampler's
-    configurations (``planners.lazy_chain``: the straight segment first, then the shortest chain of
+    configurations (``planners.lazy_chain``: the straight segment first, then the sampler's seed chains
+    when it has ``chains``, then the shortest chain of
     straight segments through drawn configurations, checked only along candidate chains); the chain is
     post-processed like any solution. Without a chain, plain ``request.planner`` with the time that is
     left (the chain's checks and time count)."""

@@ -185,27 +185,57 @@ def write_problem_set(out: str | os.PathLike, problems: list[Problem], skipped: 
     """Write the problem files and the manifest into folder ``out`` (created; any problem files of an
     earlier set there are removed first), for problems already drawn (``skipped``: reason -> count of
     the others, ``asked`` in all). Returns the manifest."""
+    manifest = {
+        **_identity(spec, seed, robot_name), "asked": asked, "written": len(problems),
+        "skipped": dict(sorted(skipped.items())), "valid_fraction": len(problems) / asked if asked else 0.0,
+    }
+    return _write_set(out, [(_problem_name(p.index), _problem_text(p, robot_name)) for p in problems], manifest)
+
+
+def _write_set(out: str | os.PathLike, files: list[tuple[str, str]], manifest: dict) -> dict:
+    """Write ``files`` ((name, text) in index order) into folder ``out`` (created; earlier problem files
+    there removed first) and ``manifest`` with their names and the hash over both. Returns the manifest."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob("problem_*.yaml"):
         old.unlink()
     digest = hashlib.sha256()
-    for problem in problems:
-        path = out / _problem_name(problem.index)
-        text = _problem_text(problem, robot_name)
-        with atomic_path(path) as tmp, open(tmp, "w") as fh:
+    for name, text in files:
+        with atomic_path(out / name) as tmp, open(tmp, "w") as fh:
             fh.write(text)
-        digest.update(path.name.encode())
+        digest.update(name.encode())
         digest.update(text.encode())
-    manifest = {
-        **_identity(spec, seed, robot_name), "asked": asked, "written": len(problems),
-        "skipped": dict(sorted(skipped.items())), "valid_fraction": len(problems) / asked if asked else 0.0,
-        "problems": [_problem_name(p.index) for p in problems],
-    }
+    manifest = {**manifest, "problems": [name for name, _ in files]}
     manifest["hash"] = _manifest_fields(digest, manifest)
     with atomic_path(out / "manifest.json") as tmp, open(tmp, "w") as fh:
         json.dump(manifest, fh, indent=2)
     return manifest
+
+
+def write_published_set(out: str | os.PathLike, problems: list, family: str, seed: int, source: str,
+                        robot_name: str, asked: int) -> dict:
+    """Write MotionBenchMaker's published problems (``planners.mbm_problems.MbmProblem``: scene, start,
+    goal in the robot's group order) as a problem-set folder ``out`` of this module's layout (tag
+    "published", no queries, the published index as ``index``), so that training and comparison read
+    them as they read generated sets. ``seed`` labels the split (sets of different seeds share no
+    problem when the caller splits them so); ``source`` names where they came from. Returns the manifest."""
+    import yaml
+
+    files = []
+    for problem in problems:
+        record = {"format": FORMAT, "family": family, "index": int(problem.index), "seed": int(seed),
+                  "robot": robot_name, "tag": "published", "start": [float(v) for v in problem.start],
+                  "goal": [float(v) for v in problem.goal], "start_query": None, "goal_query": None,
+                  "world_offset": np.eye(4).tolist(), "source": os.path.basename(problem.request),
+                  "scene": moveit.to_message(problem.scene)}
+        files.append((_problem_name(problem.index),
+                      yaml.safe_dump(record, sort_keys=False, default_flow_style=None, width=120)))
+    manifest = {
+        "format": FORMAT, "family": family, "robot": robot_name, "seed": int(seed), "files": {},
+        "source": source, "placement": None, "start": "published", "asked": asked, "written": len(problems),
+        "skipped": {}, "valid_fraction": len(problems) / asked if asked else 0.0,
+    }
+    return _write_set(out, files, manifest)
 
 
 @dataclass
