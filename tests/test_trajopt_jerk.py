@@ -74,3 +74,18 @@ def test_bad_jerk_arguments(path, kw, words):
         retime(path, Limits(V, A, jerk=J), **kw)
     with pytest.raises(ValueError, match="jerk limit of joint 2 must be positive"):
         Limits(V, jerk=[1.0, -1.0, 1.0])
+
+
+def test_the_compiled_method_agrees_with_the_clarabel_reference(path):
+    """The default jerk method (compiled interior point) and the Clarabel sequence of SOCPs solve the same
+    convex-concave procedure on the same grid: both feasible when sampled, durations within 0.2%."""
+    lim = Limits(V, A, jerk=J)
+    fast = retime(path, lim, grid=60, refine=False)
+    ref = retime(path, lim, grid=60, refine=False, method="jerk-socp")
+    assert fast.method == "jerk" and fast.solver == "interior-point" and ref.solver == "clarabel"
+    assert abs(fast.duration / ref.duration - 1.0) < 2e-3
+    for traj in (fast, ref):
+        sm = traj.sample(1e-3)
+        assert max(np.max(np.abs(sm.qd) / V), np.max(np.abs(sm.qdd) / A), np.max(np.abs(sm.qddd) / J)) <= 1.01
+    with pytest.raises(ValueError, match="time-optimal only"):
+        retime(path, lim, grid=60, method="jerk", gamma=0.5)

@@ -102,9 +102,48 @@ def _interval_times(s: NDArray, b: NDArray, a: NDArray) -> NDArray[np.float64]:
     return dt
 
 
+def _prepare(path: Path, s: NDArray, limits: Limits, inverse_dynamics, batched, pd=None):
+    """The path data both jerk solvers need on grid `s` (K+1,): pd at the grid points, pd_mid at the
+    interval midpoints (with dynamics only if a limit needs them), q''' per interval (K, n; constant
+    there when every knot is a grid point, as in retime's grids), and the largest s'^2 at the grid
+    points (velocity limits, lowered for the checks inside the intervals)."""
+    if pd is None:
+        pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
+    mid = 0.5 * (s[:-1] + s[1:])
+    pd_mid = path_dynamics(path, mid, inverse_dynamics if limits.needs_dynamics else None, batched=batched)
+    d3 = path.dddq(mid)
+    vp = velocity_points(path, s, limits, q=pd.q, dq=pd.dq, ddq=pd.ddq)
+    bmax, _ = velocity_caps(limits.speed_bound(pd.q, pd.dq), vp)
+    return pd, pd_mid, d3, bmax
+
+
+def solve_jerk_fast(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynamics: Optional[InverseDynamics],
+                    batched: Optional[bool], b_ref: NDArray[np.float64], lower_bound: float, rtol: float = 1e-3,
+                    pd=None) -> JerkResult:
+    """The same problem as :func:`solve_jerk` for gamma = 0, by the compiled interior-point method of
+    :mod:`trajopt.jerk_ipm` (milliseconds where Clarabel takes seconds). Raises
+    :class:`trajopt.jerk_ipm.IpmFailure` (a RuntimeError) when it finds no strictly feasible start or
+    does not converge."""
+    from .jerk_ipm import ipm_jerk
+
+    K = len(s) - 1
+    if K < 3:
+        raise ValueError(f"jerk-limited retiming needs a grid of at least 4 points, got {K + 1}")
+    jerks = limits.of_order(3)
+    if not jerks:
+        raise ValueError("solve_jerk needs a jerk limit (trajopt.Limits(..., jerk=...))")
+    pd, pd_mid, d3, bmax = _prepare(path, s, limits, inverse_dynamics, batched, pd)
+    rows, _ = limits.rows(pd)
+    mrows, _ = limits.rows(pd_mid)
+    b, a, steps, relin, hist, took = ipm_jerk(s, pd, rows, mrows, d3, bmax, [c.bounds for c in jerks], b_ref,
+                                              lower_bound, rtol=rtol)
+    return JerkResult(b=b, a=a, dt=_interval_times(s, b, a), rounds=relin, solve_time=took, iterations=steps,
+                      status="Solved", history=hist, lower_bound=lower_bound)
+
+
 def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynamics: Optional[InverseDynamics],
                gamma: float, batched: Optional[bool], b_ref: NDArray[np.float64], lower_bound: float,
-               max_rounds: int = 12, rtol: float = 1e-3, **settings_kw) -> JerkResult:
+               max_rounds: int = 12, rtol: float = 1e-3, pd=None, **settings_kw) -> JerkResult:
     """The jerk-limited profile on grid `s` (K+1,) from rest to rest (module docstring), starting the
     convex-concave procedure at `b_ref` (K+1,) (the jerk-free optimum); `lower_bound` its time (s).
     It stops after `max_rounds` rounds or when the time changes by less than `rtol` (relative);
@@ -120,12 +159,7 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     if not jerks:
         raise ValueError("solve_jerk needs a jerk limit (trajopt.Limits(..., jerk=...))")
     ds = np.diff(s)
-    pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
-    mid = 0.5 * (s[:-1] + s[1:])
-    pd_mid = path_dynamics(path, mid, inverse_dynamics if limits.needs_dynamics else None, batched=batched)
-    d3 = path.dddq(mid)  # q''' on each interval (constant there when every knot is a grid point, as in retime's grids)
-    vp = velocity_points(path, s, limits, q=pd.q, dq=pd.dq, ddq=pd.ddq)
-    bmax, _ = velocity_caps(limits.speed_bound(pd.q, pd.dq), vp)
+    pd, pd_mid, d3, bmax = _prepare(path, s, limits, inverse_dynamics, batched, pd)
     B = float(np.median(b_ref[1:-1])) if np.any(b_ref[1:-1] > 0) else 1.0
     iB, iA, iC, iD = 0, K + 1, 2 * K + 2, 3 * K + 3
     nv = 4 * K + 3
@@ -381,20 +415,36 @@ class JerkTrajectory(Trajectory):
 
 
 def retime_jerk(path: Path, s: NDArray, limits: Limits, inverse_dynamics, gamma: float, batched,
-                t0: float, **kw) -> JerkTrajectory:
+                t0: float, method: str = "jerk", pd=None, **kw) -> JerkTrajectory:
     """One jerk-limited solve on grid `s`: the reachability optimum without the jerk limit (the start
-    and the lower bound), then :func:`solve_jerk`."""
+    and the lower bound), then :func:`solve_jerk_fast` (method "jerk", gamma = 0) or :func:`solve_jerk`
+    (method "jerk-socp", Clarabel; any gamma). `pd`: the path data at `s` if already computed."""
     from .fast import solve_fast
 
     base = Limits(extra=[c for c in limits.constraints if c.order < 3])
-    pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
+    if pd is None:
+        pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
     vp = velocity_points(path, s, base, q=pd.q, dq=pd.dq, ddq=pd.ddq)
     ref = solve_fast(pd, base, 0.0, 0.0, vp)
     lower = float(Trajectory.from_profile(path, base, s, ref.b, status="", solve_time=0.0, setup_time=0.0,
                                           iterations=0, objective=float("nan")).duration)
-    res = solve_jerk(path, s, limits, inverse_dynamics, gamma, batched, ref.b, lower, **kw)
+    res = None
+    if method == "jerk":
+        from .jerk_ipm import IpmFailure
+
+        try:
+            res = solve_jerk_fast(path, s, limits, inverse_dynamics, batched, ref.b, lower, pd=pd, **kw)
+            solver = "interior-point"
+        except IpmFailure as exc:  # the reference solver takes over; the trajectory says so
+            fallback = str(exc)
+    if res is None and method == "jerk":
+        res = solve_jerk(path, s, limits, inverse_dynamics, gamma, batched, ref.b, lower, pd=pd)
+        solver = f"clarabel (after: {fallback})"
+    elif res is None:
+        res = solve_jerk(path, s, limits, inverse_dynamics, gamma, batched, ref.b, lower, pd=pd, **kw)
+        solver = "clarabel"
     setup = time.perf_counter() - t0 - res.solve_time
     return JerkTrajectory.from_result(path, limits, s, res, status=res.status, solve_time=res.solve_time,
                                       setup_time=setup, iterations=res.iterations, objective=float("nan"),
-                                      solver="clarabel", method="jerk", gamma=gamma,
+                                      solver=solver, method=method, gamma=gamma,
                                       inverse_dynamics=inverse_dynamics, batched=batched)

@@ -131,15 +131,19 @@ def _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midp
         raise ValueError(f"solver must be 'clarabel' or 'cvxpy', got {solver!r}")
     if midpoints not in (True, False, "velocity"):
         raise ValueError(f"midpoints must be True, False or 'velocity', got {midpoints!r}")
-    if method not in ("auto", "fast", "socp", "jerk"):
-        raise ValueError(f"method must be 'auto', 'fast', 'socp' or 'jerk', got {method!r}")
-    if limits.of_order(3) or method == "jerk":
+    if method not in ("auto", "fast", "socp", "jerk", "jerk-socp"):
+        raise ValueError(f"method must be 'auto', 'fast', 'socp', 'jerk' or 'jerk-socp', got {method!r}")
+    if limits.of_order(3) or method in ("jerk", "jerk-socp"):
         if not limits.of_order(3):
-            raise ValueError("method='jerk' needs a jerk limit (trajopt.Limits(..., jerk=...))")
-        if method not in ("auto", "jerk") or solver != "clarabel" or midpoints is not True and midpoints != "velocity":
-            raise ValueError("jerk limits are solved by method='jerk' (a sequence of SOCPs with Clarabel); "
+            raise ValueError(f"method={method!r} needs a jerk limit (trajopt.Limits(..., jerk=...))")
+        if method not in ("auto", "jerk", "jerk-socp") or solver != "clarabel" or midpoints is not True and midpoints != "velocity":
+            raise ValueError("jerk limits are solved by method='jerk' (compiled interior point, gamma = 0) or "
+                             "method='jerk-socp' (a sequence of SOCPs with Clarabel, any gamma); "
                              f"got method={method!r}, solver={solver!r}, midpoints={midpoints!r}")
-        return path, limits, gamma, "jerk"
+        if method == "jerk" and gamma > 0:
+            raise ValueError("method='jerk' is time-optimal only (gamma = 0); the time-energy trade-off with a jerk "
+                             "limit is method='jerk-socp' (or 'auto')")
+        return path, limits, gamma, "jerk" if method == "jerk" or method == "auto" and gamma == 0 else "jerk-socp"
     if method == "fast" and (gamma > 0 or midpoints is True or solver == "cvxpy"):
         raise ValueError("method='fast' is time-optimal only: it needs gamma = 0, midpoints 'velocity' or False "
                          "and the default solver")
@@ -156,7 +160,7 @@ def retime(
     grid: Union[int, ArrayLike, None] = None,
     start_speed: float = 0.0,
     end_speed: float = 0.0,
-    method: Literal["auto", "fast", "socp"] = "auto",
+    method: Literal["auto", "fast", "socp", "jerk", "jerk-socp"] = "auto",
     refine: bool = True,
     tolerance: float = 0.005,
     solver: Literal["clarabel", "cvxpy"] = "clarabel",
@@ -183,11 +187,14 @@ def retime(
         array of s values, used as given.
     start_speed, end_speed: path speed s' (1/s, s in [0, 1]) at s = 0 and s = 1; default 0 (rest).
         Joint velocity there is q'(s) s'.
-    method: "auto" (default): "jerk" with a jerk limit, else "fast" for gamma = 0, else "socp".
+    method: "auto" (default): with a jerk limit "jerk" for gamma = 0 and "jerk-socp" for gamma > 0;
+        without one "fast" for gamma = 0, else "socp".
         "fast": the compiled reachability solver (:mod:`trajopt.reachability`), time-optimal on the
         SOCP's discretisation; "socp": the SOCP (Clarabel, or cvxpy with solver="cvxpy"); "jerk": the
-        jerk-limited sequence of SOCPs (:mod:`trajopt.jerk`, rest to rest; returns a
-        :class:`trajopt.jerk.JerkTrajectory`).
+        jerk-limited convex-concave procedure solved by the compiled interior-point method
+        (:mod:`trajopt.jerk_ipm`, gamma = 0); "jerk-socp": the same procedure as a sequence of SOCPs
+        with Clarabel (:mod:`trajopt.jerk`, the reference, any gamma). Both run rest to rest and
+        return a :class:`trajopt.jerk.JerkTrajectory`.
     refine: after each solve, sample every interval (:func:`trajopt.grid.limit_excess`) and split
         those where a limit is exceeded by more than 0.4 `tolerance` (at their knots, else into pieces
         expected to bring the excess under 0.2 `tolerance`), then solve again, until none is
@@ -217,7 +224,7 @@ def retime(
     path, limits, gamma, method = _check_arguments(path, limits, inverse_dynamics, gamma, solver, method, midpoints)
     start_b = _speed("start_speed", start_speed) ** 2
     end_b = _speed("end_speed", end_speed) ** 2
-    if method == "jerk" and (start_b > 0 or end_b > 0):
+    if method in ("jerk", "jerk-socp") and (start_b > 0 or end_b > 0):
         raise ValueError(f"jerk-limited retiming runs from rest to rest: start_speed and end_speed must be 0, got "
                          f"{start_speed} and {end_speed}")
     if not (isinstance(tolerance, (int, float)) and 0 < tolerance < 1):
@@ -269,10 +276,10 @@ def _solve_on(path: Path, s: NDArray, *, limits: Limits, inverse_dynamics, gamma
     pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
     _check_rest(pd, limits)
     _check_boundary_speed(pd, limits, start_b, end_b)
-    if method == "jerk":
+    if method in ("jerk", "jerk-socp"):
         from .jerk import retime_jerk
 
-        return retime_jerk(path, s, limits, inverse_dynamics, gamma, batched, t0)
+        return retime_jerk(path, s, limits, inverse_dynamics, gamma, batched, t0, method=method, pd=pd)
     vel_points = velocity_points(path, s, limits, q=pd.q, dq=pd.dq, ddq=pd.ddq) if midpoints else None
     info = dict(gamma=gamma, inverse_dynamics=inverse_dynamics, batched=batched)
     if method == "fast":
