@@ -88,4 +88,4 @@ def test_the_compiled_method_agrees_with_the_clarabel_reference(path):
         sm = traj.sample(1e-3)
         assert max(np.max(np.abs(sm.qd) / V), np.max(np.abs(sm.qdd) / A), np.max(np.abs(sm.qddd) / J)) <= 1.01
     with pytest.raises(ValueError, match="time-optimal only"):
-        retime(path, lim, grid=60, method="jerk", gamma=0.5)
+        retime(path, lim, inverse_dynamics, grid=60, method="jerk", gamma=0.5)
