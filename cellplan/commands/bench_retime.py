@@ -10,11 +10,14 @@ same spline and grid.
     cellplan bench-retime [--grids 100 200 500 1000] [--repeat 7] [--robot irb140]
                                    [--torque-scales 1.0 0.3] [--gamma 0.1] [--seed 0] [--waypoints 6]
                                    [--public-states 50 150 300] [--public-grids 200 1000] [--no-solver-table]
-                                   [--jerk 50 200] [--jerk-grids 1000] [--out out/bench_retime.json]
+                                   [--jerk 50 200] [--jerk-grids 1000] [--jerk-reference-grids 200]
+                                   [--out out/bench_retime.json]
 
 With --jerk J ... a third table times the jerk-limited retiming (every joint's jerk limited to J rad/s^3,
-velocity and acceleration limits as above, on exactly --jerk-grids points): its time, convex-concave
-rounds and Clarabel iterations, its gap to the optimum without a jerk limit, and the worst sampled ratios.
+velocity and acceleration limits as above, on exactly --jerk-grids points) by the default compiled
+interior-point method, and on --jerk-reference-grids also the Clarabel reference (method "jerk-socp"):
+its time, re-linearisations and iterations, its gap to the optimum without a jerk limit, and the worst
+sampled ratios, beside COPP's published 312 ms (7 joints, 1,000 intervals).
 
 Times are medians over --repeat runs ("best": the fastest of them, for the fast method) of the whole call (path dynamics, problem build, solve; for toppra:
 constraint set-up, TOPP-RA and its ConstAccel parametrisation, with the robot's dynamics called per
@@ -131,17 +134,23 @@ def public_row(robot: Robot, n_states: int, kind: str, N: int, torque: bool, rep
                 violation=violations(refined.sample(1e-3, with_torque=False), lim, robot.inverse_dynamics))
 
 
-def jerk_row(path, robot: Robot, J: float, N: int, repeat: int) -> dict:
-    """Time the jerk-limited retiming on exactly N points (refine=False) and check it at 1 kHz."""
+#: COPP's published jerk-limited SOCP (TOPP3-SOCP, Rust + Clarabel, 7 joints, 1,000 intervals; field-anchors.md)
+COPP_JERK_MS = 312.0
+
+
+def jerk_row(path, robot: Robot, J: float, N: int, repeat: int, method: str = "jerk") -> dict:
+    """Time the jerk-limited retiming (`method`: "jerk", the compiled interior point, or "jerk-socp",
+    the Clarabel reference) on exactly N points (refine=False) and check it at 1 kHz."""
     lim = Limits(velocity=robot.max_velocity, acceleration=robot.max_acceleration, jerk=np.full(robot.dof, J))
     grid = trajopt.make_grid(N, path.knots)
-    ms, best, traj = median_ms(lambda: retime(path, lim, grid=grid, refine=False), repeat, best=True)
+    ms, best, traj = median_ms(lambda: retime(path, lim, grid=grid, refine=False, method=method), repeat, best=True)
     sm = traj.sample(1e-3, with_torque=False)
     worst = violations(sm, lim, robot.inverse_dynamics)
     worst["jerk"] = float(np.max(np.abs(sm.qddd) / J))
-    return dict(jerk=J, N=N, ms=ms, best_ms=best, rounds=traj.jerk.rounds, iterations=traj.iterations,
-                clarabel_ms=1e3 * traj.solve_time, duration=traj.duration, lower_bound=traj.jerk.lower_bound,
-                gap=traj.optimality_gap, history=traj.jerk.history, status=traj.status, violation=worst)
+    return dict(jerk=J, N=N, method=method, solver=traj.solver, ms=ms, best_ms=best, rounds=traj.jerk.rounds,
+                iterations=traj.iterations, solver_ms=1e3 * traj.solve_time, duration=traj.duration,
+                lower_bound=traj.jerk.lower_bound, gap=traj.optimality_gap, history=traj.jerk.history,
+                status=traj.status, violation=worst)
 
 
 def slopes(rows: list[dict]) -> dict:
@@ -181,6 +190,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-solver-table", action="store_true", help="only the public-call table")
     ap.add_argument("--jerk", type=float, nargs="*", default=[], help="jerk limits (rad/s^3) of the jerk table")
     ap.add_argument("--jerk-grids", type=int, nargs="+", default=[1000])
+    ap.add_argument("--jerk-reference-grids", type=int, nargs="*", default=[200],
+                    help="grids on which the jerk table also times the Clarabel reference (method jerk-socp)")
     ap.add_argument("--out", default="out/bench_retime.json")
     args = ap.parse_args(argv)
     out_json_or_fail(args.out, "--out")
@@ -246,24 +257,28 @@ def main(argv: list[str] | None = None) -> int:
                           flush=True)
     jerk = []
     if args.jerk:
-        print(f"\njerk-limited retiming on the same path, v + a + jerk, median of {args.repeat} (best)")
-        print(f"{'J':>6}{'N':>6}{'ms':>10}{'best':>10}{'rounds':>7}{'iters':>7}{'T s':>9}{'T no-jerk':>10}{'gap':>8}"
-              f"  worst v/a/jerk")
+        print(f"\njerk-limited retiming on the same path ({robot.dof} joints), v + a + jerk, median of {args.repeat} "
+              f"(best); COPP's published TOPP3-SOCP: {COPP_JERK_MS:g} ms (7 joints, 1,000 intervals)")
+        print(f"{'J':>6}{'N':>6} {'method':<10}{'ms':>10}{'best':>10}{'relin':>7}{'iters':>7}{'T s':>9}{'T no-jerk':>10}"
+              f"{'gap':>8}  worst v/a/jerk")
     for J in args.jerk:
-        for N in args.jerk_grids:
-            row = jerk_row(path, robot, J, N, args.repeat)
-            jerk.append(row)
-            w = row["violation"]
-            print(f"{J:>6g}{N:>6}{row['ms']:>10.1f}{row['best_ms']:>10.1f}{row['rounds']:>7}{row['iterations']:>7}"
-                  f"{row['duration']:>9.4f}{row['lower_bound']:>10.4f}{row['gap']:>8.2%}  "
-                  f"{w['velocity']:.4f}/{w['acceleration']:.4f}/{w['jerk']:.4f}", flush=True)
+        for N in sorted(set(args.jerk_grids) | set(args.jerk_reference_grids)):
+            for method in ("jerk", "jerk-socp") if N in args.jerk_reference_grids else ("jerk",):
+                if method == "jerk" and N not in args.jerk_grids:
+                    continue
+                row = jerk_row(path, robot, J, N, args.repeat, method)
+                jerk.append(row)
+                w = row["violation"]
+                print(f"{J:>6g}{N:>6} {method:<10}{row['ms']:>10.1f}{row['best_ms']:>10.1f}{row['rounds']:>7}"
+                      f"{row['iterations']:>7}{row['duration']:>9.4f}{row['lower_bound']:>10.4f}{row['gap']:>8.2%}  "
+                      f"{w['velocity']:.4f}/{w['acceleration']:.4f}/{w['jerk']:.4f}", flush=True)
     write_json(args.out, dict(
         robot=robot.name, dynamics="envs.Robot.inverse_dynamics (compiled recursive Newton-Euler)",
         seed=args.seed, waypoints=args.waypoints, repeat=args.repeat, gamma=args.gamma,
         path_length_rad=path.length, spline_max_deviation_rad=path.max_deviation,
         toppra="0.6 TOPPRA, ParametrizeConstAccel, default constraint discretisation, same grid and spline",
         machine=dict(python=platform.python_version(), cpu_count=os.cpu_count(), platform=platform.platform()),
-        rows=rows, slopes=lines, public=public, jerk=jerk,
+        rows=rows, slopes=lines, public=public, jerk=jerk, copp_jerk_published_ms=COPP_JERK_MS,
     ))
     print(f"wrote {args.out}")
     return 0

@@ -2,14 +2,15 @@
 sampled at 1 kHz and checked against its limits; prints a table and writes JSON.
 
     cellplan stress-retime [--count 300] [--seed 0] [--jerk-every 25] [--jerk 200] [--workers 1]
-                                    [--robot irb140] [--out out/stress_retime.json]
+                                    [--limits v+a v+a+tau tau v+a+jerk] [--robot irb140]
+                                    [--out out/stress_retime.json]
 
 Paths (2 to 500 states, the family and the count drawn per path): smooth (a spline through random
 waypoints, sampled), kinked (straight segments between random waypoints), rests (a kinked path with
 repeated states and joints that stay put), and reversals (out and back through the same states, e.g.
 home -> pick -> home, with cusps where q'(s) = 0). Limit sets: velocity + acceleration, + torque (the
-robot's dynamics), torque only, and + jerk (--jerk rad/s^3 on every joint; the jerk solver is far slower,
-so only every --jerk-every-th path). A violation is a sampled |value| / limit above 1.005 (velocity,
+robot's dynamics), torque only, and + jerk (--jerk rad/s^3 on every joint, only on every --jerk-every-th
+path); --limits runs a subset of them. A violation is a sampled |value| / limit above 1.005 (velocity,
 acceleration, torque, jerk); a failure is an exception: an explained one names a grid index or a place
 on the path (s = ...), anything else is unexplained; a path whose states all coincide is refused as input
 (counted apart). Times are of the whole ``trajopt.retime`` call.
@@ -30,6 +31,7 @@ from envs import Robot
 from trajopt import Limits, retime
 
 FAMILIES = ("smooth", "kinked", "rests", "reversals")
+LIMIT_SETS = ("v+a", "v+a+tau", "tau", "v+a+jerk")
 TOLERANCE = 1.005
 
 
@@ -91,12 +93,13 @@ def refused(msg: str) -> bool:
 _ROBOT, _SETS = None, None
 
 
-def _init(robot_name: str, jerk: float) -> None:
+def _init(robot_name: str, jerk: float, names: tuple = tuple(LIMIT_SETS)) -> None:
     global _ROBOT, _SETS
     _ROBOT = Robot.load(robot_name)
-    _SETS = limit_sets(_ROBOT, jerk)
+    _SETS = {k: v for k, v in limit_sets(_ROBOT, jerk).items() if k in names}
     home = _ROBOT.home
-    retime(np.array([home, home + 0.1, home + 0.3]), _SETS["v+a+tau"], _ROBOT.inverse_dynamics)  # load the compiled code
+    for lim in _SETS.values():  # load the compiled code
+        retime(np.array([home, home + 0.1, home + 0.3]), lim, _ROBOT.inverse_dynamics)
 
 
 def one_path(task: tuple[int, int, int]) -> list[dict]:
@@ -117,7 +120,7 @@ def one_path(task: tuple[int, int, int]) -> list[dict]:
             out.append(rec)
             continue
         rec.update(ms=1e3 * (time.perf_counter() - t0), grid=len(traj.s), duration=traj.duration,
-                   worst=worst(traj.sample(1e-3, with_torque=False), lim, ID), note=traj.grid_note)
+                   worst=worst(traj.sample(1e-3, with_torque=False), lim, ID), note=traj.grid_note, solver=traj.solver)
         out.append(rec)
     return out
 
@@ -129,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jerk-every", type=int, default=25, help="the jerk limit set on every k-th path only")
     ap.add_argument("--jerk", type=float, default=200.0, help="jerk limit of every joint, rad/s^3")
     ap.add_argument("--robot", default="irb140")
+    ap.add_argument("--limits", nargs="+", default=list(LIMIT_SETS), choices=LIMIT_SETS, help="the limit sets to run")
     ap.add_argument("--workers", type=int, default=1, help="processes (each path has its own seed: same result)")
     ap.add_argument("--out", default="out/stress_retime.json")
     args = ap.parse_args(argv)
@@ -143,10 +147,10 @@ def main(argv: list[str] | None = None) -> int:
 
     from tqdm import tqdm
 
-    sets = limit_sets(robot, args.jerk)
+    sets = {k: v for k, v in limit_sets(robot, args.jerk).items() if k in args.limits}
     tasks = [(i, args.seed, args.jerk_every) for i in range(args.count)]
     records, n_done = [], 0
-    pool = Pool(args.workers, initializer=_init, initargs=(args.robot, args.jerk))
+    pool = Pool(args.workers, initializer=_init, initargs=(args.robot, args.jerk, tuple(args.limits)))
     try:  # Ctrl-C stops the run and reports the paths done so far
         for recs in tqdm(pool.imap(one_path, tasks, chunksize=8), total=args.count, desc="stress_retime",
                          unit="path", disable=None):
@@ -183,11 +187,16 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['worst']:>8.4f}{row['median_ms']:>11.2f}{row['p90_ms']:>9.2f}{row['p99_ms']:>9.2f}{row['max_ms']:>9.1f}")
     for x in [x for x in failures if not refused(x["error"])][:10]:
         print(f"failed: path {x['path']} ({x['family']}, {x['states']} states), {x['limits']}: {x['error']}")
+    fellback = [r for r in done if r.get("solver", "").startswith("clarabel (after")]
+    if "v+a+jerk" in sets:
+        print(f"jerk runs where the compiled method gave way to the Clarabel reference: {len(fellback)}")
+    for x in fellback[:10]:
+        print(f"fallback: path {x['path']} ({x['family']}, {x['states']} states): {x['solver']}")
     for v in violations[:10]:
         print(f"violation: path {v['path']} ({v['family']}, {v['states']} states), {v['limits']}: {v['worst']}")
     write_json(args.out, dict(robot=robot.name, count=n_done, asked=args.count, seed=args.seed, jerk=args.jerk,
                               jerk_every=args.jerk_every, tolerance=TOLERANCE, table=table, failures=failures,
-                              violations=violations, times_ms=times,
+                              violations=violations, times_ms=times, jerk_fallbacks=len(fellback),
                               machine=dict(python=platform.python_version(), cpu_count=os.cpu_count(),
                                            platform=platform.platform())))
     print(f"wrote {args.out}")
