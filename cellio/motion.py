@@ -1,8 +1,8 @@
 """The one motion type of cellplan: a timed motion of a robot's joints (``Motion``), with its two CSV
 forms, read and written on the one joint-CSV reader (``read_csv``):
 
-* a *trajectory* CSV: header ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun]``, one row per sample (s,
-  rad, rad/s, rad/s^2, N m); ``read_trajectory`` / ``write_trajectory`` (``trajopt.load_csv`` /
+* a *trajectory* CSV: header ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun][,qddd1..qdddn]``, one row
+  per sample (s, rad, rad/s, rad/s^2, N m, rad/s^3: the jerk of a jerk-limited trajectory); ``read_trajectory`` / ``write_trajectory`` (``trajopt.load_csv`` /
   ``save_csv``);
 * a *path* CSV: header ``q1..qn``; ``read_motion`` reads either form for playback, timing a path at a
   constant joint-space speed.
@@ -35,8 +35,8 @@ class Motion:
     ``t`` (M,) s from 0, non-decreasing; ``q`` (M, n) rad; ``qd`` (M, n) rad/s, ``qdd`` (M, n) rad/s^2
     and ``tau`` (M, n) N m, or None where not known (a path played for a show has only ``q``);
     ``s``, ``sd``, ``sdd`` (M,) the path coordinate and its time derivatives when the motion came from
-    the retimer (else None); ``qddd`` (M, n) rad/s^3, the joint jerk where the retimer computed it (not
-    in the CSV). ``source`` names where it came from (a file, or empty); ``timed`` tells whether the
+    the retimer (else None); ``qddd`` (M, n) rad/s^3, the joint jerk where the retimer computed it (a
+    jerk-limited trajectory; its CSV carries it as the last columns). ``source`` names where it came from (a file, or empty); ``timed`` tells whether the
     times are the motion's own (a trajectory) or made up from a constant joint speed (a path played
     back). Not frozen: a producer may fill in a field it computes afterwards (``qddd``, ``tau``).
     """
@@ -86,10 +86,11 @@ class Motion:
         return write_trajectory(self, path)
 
 
-def trajectory_header(n: int, with_tau: bool) -> list[str]:
-    """``t,q1..qn,qd1..qdn,qdd1..qddn`` and, with ``with_tau``, ``tau1..taun``."""
+def trajectory_header(n: int, with_tau: bool, with_jerk: bool = False) -> list[str]:
+    """``t,q1..qn,qd1..qdn,qdd1..qddn``, with ``with_tau`` then ``tau1..taun``, with ``with_jerk`` then
+    ``qddd1..qdddn`` (the joint jerk of a jerk-limited trajectory, rad/s^3)."""
     cols = ["t"] + joint_header("q", n) + joint_header("qd", n) + joint_header("qdd", n)
-    return cols + (joint_header("tau", n) if with_tau else [])
+    return cols + (joint_header("tau", n) if with_tau else []) + (joint_header("qddd", n) if with_jerk else [])
 
 
 def write_trajectory(motion: Motion, path: PathLike) -> str:
@@ -101,7 +102,9 @@ def write_trajectory(motion: Motion, path: PathLike) -> str:
     cols = [np.asarray(motion.t)[:, None], motion.q, motion.qd, motion.qdd]
     if motion.tau is not None:
         cols.append(motion.tau)
-    return write_csv(path, trajectory_header(n, motion.tau is not None), np.hstack(cols))
+    if motion.qddd is not None:
+        cols.append(motion.qddd)
+    return write_csv(path, trajectory_header(n, motion.tau is not None, motion.qddd is not None), np.hstack(cols))
 
 
 def read_trajectory(path: PathLike) -> Motion:
@@ -111,14 +114,15 @@ def read_trajectory(path: PathLike) -> Motion:
     number of fields, a non-numeric or non-finite value, or times that decrease."""
     table = read_csv(path, expected="t,q1,...,qd1,...,qdd1,...")
     ncol = len(table.header)
-    n = has_tau = None
-    for cand, with_tau in (((ncol - 1) // 4, True), ((ncol - 1) // 3, False)):
-        if cand >= 1 and list(table.header) == trajectory_header(cand, with_tau):
-            n, has_tau = cand, with_tau
+    n = has_tau = has_jerk = None
+    for blocks, with_tau, with_jerk in ((5, True, True), (4, True, False), (4, False, True), (3, False, False)):
+        cand = (ncol - 1) // blocks
+        if cand >= 1 and list(table.header) == trajectory_header(cand, with_tau, with_jerk):
+            n, has_tau, has_jerk = cand, with_tau, with_jerk
             break
     if n is None:
         raise CsvFileError(
-            f"{table.source}, line 1: header must be t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun], "
+            f"{table.source}, line 1: header must be t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun][,qddd1..qdddn], "
             f"got {','.join(table.header)!r}"
         )
     data = table.data
@@ -135,6 +139,7 @@ def read_trajectory(path: PathLike) -> Motion:
         qd=data[:, 1 + n : 1 + 2 * n],
         qdd=data[:, 1 + 2 * n : 1 + 3 * n],
         tau=data[:, 1 + 3 * n : 1 + 4 * n] if has_tau else None,
+        qddd=data[:, ncol - n :] if has_jerk else None,
         source=table.source,
     )
 

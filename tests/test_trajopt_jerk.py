@@ -89,3 +89,14 @@ def test_the_compiled_method_agrees_with_the_clarabel_reference(path):
         assert max(np.max(np.abs(sm.qd) / V), np.max(np.abs(sm.qdd) / A), np.max(np.abs(sm.qddd) / J)) <= 1.01
     with pytest.raises(ValueError, match="time-optimal only"):
         retime(path, lim, inverse_dynamics, grid=60, method="jerk", gamma=0.5)
+
+
+def test_the_trajectory_csv_carries_the_jerk(jerk_traj, tmp_path):
+    from trajopt import load_csv
+
+    sm = jerk_traj.sample(0.01)
+    back = load_csv(sm.save_csv(tmp_path / "jerk.csv"))
+    assert (tmp_path / "jerk.csv").read_text().splitlines()[0].endswith("qddd1,qddd2,qddd3")
+    np.testing.assert_allclose(back.qddd, sm.qddd, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(back.qdd, sm.qdd, rtol=1e-9, atol=1e-9)
+    assert back.tau is None

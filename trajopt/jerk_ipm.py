@@ -531,6 +531,8 @@ def ipm_jerk(s, pd, rows, mrows, d3, bmax, jerk_bounds, b_ref, lower_bound, rtol
     C = np.ascontiguousarray(np.concatenate([v[up], -v[dn], np.zeros((2 * nj, 3))]))
     h = np.concatenate([hu[up], -hl[dn], np.zeros(2 * nj)])
     S0 = int(up.sum() + dn.sum())
+    if DEBUG:
+        print("sides: static", S0, "of them b rows", 3 * (K - 1), "jerk", 2 * nj, "of", 2 * len(kk) * dq.shape[1] * 2 * len(jerk_bounds))
     xref = np.zeros(n)
     xref[bpos[inner]] = np.asarray(b_ref, dtype=float)[inner] / B
     _jerk_sides(xref, REF_FLOOR, math.sqrt(B), jbase, jp, jlo, jhi, sidx, C, h, S0, bpos)

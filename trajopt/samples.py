@@ -1,9 +1,9 @@
 """A sampled trajectory (:class:`Samples`, cellplan's one timed-motion type ``cellio.Motion``) and its
 CSV format, on ``cellio``'s one reader and writer of it, under trajopt's names.
 
-CSV: one header line ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun]`` then one row per sample:
-time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques (N m, optional).
-The joint jerk ``qddd`` of a jerk-limited trajectory is not in the CSV.
+CSV: one header line ``t,q1..qn,qd1..qdn,qdd1..qddn[,tau1..taun][,qddd1..qdddn]`` then one row per
+sample: time (s), positions (rad), velocities (rad/s), accelerations (rad/s^2), torques (N m, optional),
+the joint jerk (rad/s^3, a jerk-limited trajectory's samples only).
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ joint limits are checked, and the output says so. Time-optimal retiming (--gamma
 reachability solver, --gamma > 0 the SOCP; the torques come from the robot file's own dynamics. The grid
 (automatic, or --grid points with every path state among them) is refined until the sampled trajectory
 meets its limits within 0.5%; the output says which grid was used and why. The trajectory CSV has the columns
-t, q1..qn, qd1..qdn, qdd1..qddn, tau1..taun (s, rad, rad/s, rad/s^2, N m; n = the robot's joints: 6 for
+t, q1..qn, qd1..qdn, qdd1..qddn, tau1..taun (s, rad, rad/s, rad/s^2, N m; with --jerk also qddd1..qdddn,
+rad/s^3; n = the robot's joints: 6 for
 the IRB140, 7 for the Panda, whose velocity and effort limits come from its URDF and acceleration limits
 from the robot.toml beside it), sampled every --dt s.
 """
@@ -47,8 +48,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="grid points, every path state among them (default: automatic, from the path)")
     parser.add_argument("--jerk", type=float, nargs="+", default=None, metavar="J",
                         help="jerk limit, rad/s^3: one value for every joint or one per joint (a jerk-limited trajectory)")
-    parser.add_argument("--method", choices=["auto", "fast", "socp", "jerk"], default="auto",
-                        help="solver: auto = fast (reachability) for gamma 0, else socp")
+    parser.add_argument("--method", choices=["auto", "fast", "socp", "jerk", "jerk-socp"], default="auto",
+                        help="solver: auto = fast (reachability) for gamma 0, else socp; with --jerk: jerk (compiled interior point) for gamma 0, else jerk-socp (Clarabel)")
     parser.add_argument("--payload", type=float, default=0.0, help="payload mass, kg, 0.08 m past the flange (ABB's load diagram)")
     parser.add_argument("--no-torque", action="store_true", help="velocity and acceleration limits only")
     parser.add_argument("--dt", type=float, default=1e-3, help="sampling period of the CSV, s")
