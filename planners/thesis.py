@@ -284,3 +284,30 @@ def binding_text(rows: list[dict]) -> str:
         lines.append(f"{r['path']:<6}{r['payload_kg']:>6.1f}kg{r['duration_s']:>9.3f}s{a['velocity']:>10.0%}"
                      f"{a['acceleration']:>8.0%}{a['torque']:>8.0%}{a['any']:>7.0%}  {joints}; {peak}")
     return "\n".join(lines)
+
+
+#: The jerk limit of the thesis' jerk figure (rad/s^3, every joint): the IRB 140 publishes none; at the
+#: table turn's 60 rad/s^2 it allows a ramp of the acceleration in 30 ms.
+THESIS_JERK = 2000.0
+
+
+def retime_thesis_jerk(world: World, run: ThesisRun, jerk: float = THESIS_JERK,
+                       dt: float = 1e-3) -> tuple[trajopt.Trajectory, trajopt.Samples]:
+    """The six-joint ``run``'s path retimed again under its torque limits and a jerk limit of ``jerk``
+    rad/s^3 on every joint (the jerk-limited method, the same automatic grid and refinement); returns the
+    trajectory and its samples every ``dt`` s (with the joint jerk ``qddd``)."""
+    limits = trajopt.Limits(torque=run.limits.torque, jerk=np.full(run.limits.torque.shape[1], jerk))
+    traj = trajopt.retime(run.trajectory.path, limits, inverse_dynamics=world.inverse_dynamics)
+    return traj, traj.sample(dt)
+
+
+def jerk_record(run: ThesisRun, traj: trajopt.Trajectory, samples: trajopt.Samples) -> dict:
+    """The jerk-limited retiming next to the torque-only one, as plain data."""
+    lim = traj.limits
+    return {"scene": run.scene, "jerk_limit_rad_s3": float(lim.jerk[1, 0]), "duration_s": traj.duration,
+            "torque_only_duration_s": run.duration, "longer_by": traj.duration / run.duration - 1.0,
+            "solver": traj.solver, "grid": traj.grid_note,
+            "worst_torque_ratio": float(np.max(np.abs(samples.tau) / lim.torque[1])),
+            "worst_jerk_ratio": float(np.max(np.abs(samples.qddd) / lim.jerk[1])),
+            "torque_only_peak_jerk_rad_s3": float(np.max(np.abs(np.diff(run.samples.qdd, axis=0))
+                                                         / np.diff(run.samples.t)[:, None]))}

@@ -128,3 +128,34 @@ def _save(fig, path: str, dpi: int) -> str:
         fig.savefig(tmp, format="png", dpi=dpi)
     plt.close(fig)
     return path
+
+
+def jerk_figure(scene: str, run: ThesisRun, traj, samples, path: str, dpi: int = 70) -> str:
+    """The joint accelerations and jerks of the six-joint torque-only trajectory (its jerk: the finite
+    difference of the sampled accelerations, spikes where s'' steps) beside the same path retimed with
+    a jerk limit (dotted: the limits), one PNG at ``path``."""
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    free = run.samples
+    jerk_free = np.diff(free.qdd, axis=0) / np.diff(free.t)[:, None]
+    columns = ((f"torque only: T = {run.duration:.3f} s", free.t, free.qdd, free.t[:-1], jerk_free, None),
+               (f"torque + jerk limit {traj.limits.jerk[1, 0]:g} rad/s^3: T = {traj.duration:.3f} s",
+                samples.t, samples.qdd, samples.t, samples.qddd, traj.limits.jerk))
+    fig, axes = plt.subplots(2, 2, figsize=(10.4, 6.2), squeeze=False, sharex="col")
+    for col, (title, t, qdd, tj, qddd, bounds) in enumerate(columns):
+        for i in range(qdd.shape[1]):
+            c = colors[i % len(colors)]
+            axes[0][col].plot(t, qdd[:, i], color=c, lw=1.1, label=f"joint {i + 1}")
+            axes[1][col].plot(tj, qddd[:, i], color=c, lw=1.0)
+            if bounds is not None:
+                for b in bounds[:, i]:
+                    axes[1][col].axhline(b, ls=":", color=c, lw=1)
+        axes[0][col].set_title(title, fontsize=9)
+        axes[0][col].set_ylabel("qdd [rad/s^2]")
+        axes[1][col].set_ylabel("dddq [rad/s^3]")
+        axes[1][col].set_xlabel("time t [s]")
+        for ax in (axes[0][col], axes[1][col]):
+            ax.grid(True, alpha=0.3)
+    axes[0][0].legend(loc="best", fontsize=7, ncol=2)
+    fig.suptitle(f"Joint accelerations and jerks ({scene}, six-joint dynamics)", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path, dpi)

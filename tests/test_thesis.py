@@ -129,3 +129,8 @@ def test_demo_thesis_mode_writes_figures_and_summary(tmp_path):
     assert {(r["path"], r["payload_kg"]) for r in summary["binding"]} == {
         (p, m) for p in ("demo", "lift") for m in (0.0, 6.0)}
     assert "torque active" in (out / "summary.txt").read_text()
+    # the jerk figure: the six-joint path again with a jerk limit, which it meets when sampled at 1 kHz
+    assert sorted(p.name for p in out.glob("jerk_*.png")) == ["jerk_clouded.png", "jerk_table.png"]
+    for r in summary["jerk_limited"]:
+        assert r["worst_jerk_ratio"] <= 1.005 and r["worst_torque_ratio"] <= 1.005
+        assert r["duration_s"] > r["torque_only_duration_s"]

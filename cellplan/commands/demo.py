@@ -21,6 +21,7 @@ torque limits only, with the six-joint dynamics and the thesis' three-link model
     out/thesis/fig5_<n>_*.png    Figures 5.4-5.9 and 5.11-5.16, the two models side by side
     out/thesis/sheet_<scene>.png all six figures of a scene on one sheet
     out/thesis/fig5_3_path.png, fig5_10_path.png   the two paths in their cells (six frames each)
+    out/thesis/jerk_<cell>.png   joint accelerations and jerks: torque only beside torque + a jerk limit
     out/thesis/summary.json, summary.txt   the measured numbers, and which limit binds on the demo
                                  path in `benchmark` without and with the 6 kg payload
 
@@ -67,9 +68,9 @@ def scene_pictures(robot: Robot, out: str, samples: int, seed: int) -> list[dict
 
 def thesis_main(args: argparse.Namespace) -> int:
     """The thesis mode (see the module docstring)."""
-    from planners.thesis import (binding_study, binding_text, run_thesis, summary_text, thesis_path,
-                                 thesis_summary)
-    from planners.thesis_figures import contact_sheet, path_pictures, scene_figures
+    from planners.thesis import (THESIS_JERK, binding_study, binding_text, jerk_record, retime_thesis_jerk,
+                                 run_thesis, summary_text, thesis_path, thesis_summary)
+    from planners.thesis_figures import contact_sheet, jerk_figure, path_pictures, scene_figures
 
     out = os.path.join(args.out, "thesis")
     os.makedirs(out, exist_ok=True)
@@ -82,13 +83,21 @@ def thesis_main(args: argparse.Namespace) -> int:
         fail(str(exc))
     summary = thesis_summary(runs)
     print(summary_text(summary))
-    files = []
+    files, jerk_rows = [], []
     for scene, by_model in runs.items():
         files += scene_figures(scene, by_model, out)
         files.append(contact_sheet(scene, by_model, os.path.join(out, f"sheet_{scene}.png")))
         with World(robot, scenes.load(scene)) as world:
             number = "5_3" if scene == "table" else "5_10"
             files.append(path_pictures(world, by_model["six-joint"], os.path.join(out, f"fig{number}_path.png")))
+            traj, samples = retime_thesis_jerk(world, by_model["six-joint"])
+        jerk_rows.append(jerk_record(by_model["six-joint"], traj, samples))
+        files.append(jerk_figure(scene, by_model["six-joint"], traj, samples, os.path.join(out, f"jerk_{scene}.png")))
+        r = jerk_rows[-1]
+        print(f"{scene}: with a jerk limit of {THESIS_JERK:g} rad/s^3 the six-joint path takes {r['duration_s']:.3f} s "
+              f"({r['longer_by']:+.1%}; torque-only peak jerk {r['torque_only_peak_jerk_rad_s3']:.3g} rad/s^3), "
+              f"sampled torque {r['worst_torque_ratio']:.4f}x and jerk {r['worst_jerk_ratio']:.4f}x their limits")
+    summary["jerk_limited"] = jerk_rows
     print(f"\nwhich limit binds in {args.scene!r} under all the robot's limits (payload 0.08 m past the flange):")
     with World(robot, scenes.load(args.scene)) as world:
         try:
