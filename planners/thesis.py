@@ -286,8 +286,8 @@ def binding_text(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-#: The jerk limit of the thesis' jerk figure (rad/s^3, every joint): the IRB 140 publishes none; at the
-#: table turn's 60 rad/s^2 it allows a ramp of the acceleration in 30 ms.
+#: The jerk limit of the thesis' jerk figure (rad/s^3, every joint): the IRB 140 publishes none; under it
+#: the table turn's 110 rad/s^2 ramps up in 55 ms.
 THESIS_JERK = 2000.0
 
 
