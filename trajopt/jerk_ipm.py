@@ -164,6 +164,52 @@ def _jerk_sides(x, floor, sqB, base, jp, jlo, jhi, sidx, C, h, S0, bpos):  # pra
 
 
 @njit(cache=True)
+def _jerk_update(x, sqB, jp, c2b, hiJ, loJ, sidx, C, h, s, S0, bpos):  # pragma: no cover - compiled
+    """:func:`_jerk_sides` at the reference b = x (no floor) on sides set up by it before: only the
+    coefficient on b_p and the right-hand side change (c2b = base[:, 2] / J, hiJ = hi / J, loJ = lo / J);
+    the new slacks into s. Returns the smallest of them."""
+    nj = jp.shape[0]
+    low = np.inf
+    K = bpos.shape[0] - 1
+    tp, rp = np.empty(K + 1), np.empty(K + 1)
+    for p in range(1, K):
+        xr = x[bpos[p]]
+        rt = math.sqrt(xr)
+        rp[p] = 1.5 / (sqB * rt)
+        tp[p] = rp[p] / (3.0 * xr)  # 1 / (2 sqB xr^1.5)
+    for j in range(nj):
+        tang, rhs = tp[jp[j]], rp[jp[j]]
+        u, l = S0 + j, S0 + nj + j
+        C[u, 2] = c2b[j] + hiJ[j] * tang
+        C[l, 2] = -c2b[j] - loJ[j] * tang
+        h[u] = hiJ[j] * rhs
+        h[l] = -loJ[j] * rhs
+        i0, i1, i2 = sidx[u, 0], sidx[u, 1], sidx[u, 2]
+        e = C[u, 0] * x[i0] + C[u, 1] * x[i1]  # C[l, :2] = -C[u, :2]
+        su = h[u] - (e + C[u, 2] * x[i2])
+        sl = h[l] - (-e + C[l, 2] * x[i2])
+        s[u], s[l] = su, sl
+        low = min(low, su, sl)
+    return low
+
+
+@njit(cache=True)
+def _band_positions(sidx, width):  # pragma: no cover - compiled
+    """(S, 6) flat positions in the (n, width + 1) band of the entries (0,0), (1,1), (2,2), (1,0), (2,0),
+    (2,1) of each side's c c^T (a slot pair with equal indices lands on the diagonal)."""
+    S = sidx.shape[0]
+    out = np.empty((S, 6), dtype=np.int64)
+    for r in range(S):
+        for k in range(6):
+            a = k if k < 3 else (1 if k == 3 else 2)
+            b = k if k < 3 else (0 if k < 5 else 1)
+            i, j = sidx[r, a], sidx[r, b]
+            hi, lo = max(i, j), min(i, j)
+            out[r, k] = hi * (width + 1) + (hi - lo)
+    return out
+
+
+@njit(cache=True)
 def _slacks(x, sidx, C, h, s, lo, hi):  # pragma: no cover - compiled
     """s = h - C x for the sides lo..hi-1; returns the smallest."""
     low = np.inf
@@ -176,25 +222,26 @@ def _slacks(x, sidx, C, h, s, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _assemble(x, sidx, C, s, lam, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, M, g):  # pragma: no cover
-    """The KKT band: Hessian of the time + sum (lambda / s) c c^T, the equalities with a tiny negative
-    diagonal; g the time's gradient. Factorises M in place; returns (D (NaN first entry: failed), gap)."""
+def _assemble(x, F, C, s, lam, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, M, g):  # pragma: no cover
+    """The KKT band: Hessian of the time + sum (lambda / s) c c^T (F: each side's band positions,
+    :func:`_band_positions`), the equalities with a tiny negative diagonal; g the time's gradient.
+    Factorises M in place; returns (D (NaN first entry: failed), the duality gap sum lambda s)."""
     n = x.shape[0]
     M[:, :] = 0.0
     g[:] = 0.0
     _objective(x, bpos, ds, K, M, g)
+    Mf = M.reshape(-1)
     gap = 0.0
-    for i in range(sidx.shape[0]):
+    for i in range(F.shape[0]):
         w = lam[i] / s[i]
         gap += lam[i] * s[i]
-        i0, i1, i2 = sidx[i, 0], sidx[i, 1], sidx[i, 2]
         c0, c1, c2 = C[i, 0], C[i, 1], C[i, 2]
-        M[i0, 0] += w * c0 * c0
-        M[i1, 0] += w * c1 * c1
-        M[i2, 0] += w * c2 * c2
-        _add(M, i1, i0, w * c0 * c1)
-        _add(M, i2, i0, w * c0 * c2)
-        _add(M, i2, i1, w * c1 * c2)
+        Mf[F[i, 0]] += w * c0 * c0
+        Mf[F[i, 1]] += w * c1 * c1
+        Mf[F[i, 2]] += w * c2 * c2
+        Mf[F[i, 3]] += w * c0 * c1
+        Mf[F[i, 4]] += w * c0 * c2
+        Mf[F[i, 5]] += w * c1 * c2
     big = 0.0
     for i in range(n):
         if isvar[i] and M[i, 0] > big:
@@ -220,7 +267,7 @@ def _eq_rhs(x, rhs, eq_pos, eq_idx, eq_val, isvar):  # pragma: no cover - compil
 
 
 @njit(cache=True)
-def _solve(x, sidx, C, h, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, jbase, jp, jlo, jhi, S0,
+def _solve(x, sidx, F, C, h, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, jp, c2b, hiJ, loJ, S0,
            rtol, sqB):  # pragma: no cover - compiled
     """Mehrotra's primal-dual interior-point method from the strictly feasible x (module docstring),
     the jerk rows re-linearised at every iterate once the first linearisation's problem is solved
@@ -242,7 +289,7 @@ def _solve(x, sidx, C, h, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, jbase, jp,
     for it in range(MAX_ITER):
         T = _time(x, bpos, ds, K)
         hist[it] = T
-        D, gap = _assemble(x, sidx, C, s, lam, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, M, g)
+        D, gap = _assemble(x, F, C, s, lam, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, M, g)
         if not phase2 and gap <= RELIN_GAP * T:
             phase2 = True
         if phase2 and gap <= GAP * T and it >= 1 and abs(hist[it - 1] - T) <= rtol * T:
@@ -302,9 +349,8 @@ def _solve(x, sidx, C, h, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, jbase, jp,
             lam[i] += ad * dlv[i]
         if phase2:
             # convex-concave step at the new iterate (strictly feasible: it stays so)
-            _jerk_sides(x, 0.0, sqB, jbase, jp, jlo, jhi, sidx, C, h, S0, bpos)
+            low = _jerk_update(x, sqB, jp, c2b, hiJ, loJ, sidx, C, h, s, S0, bpos)
             relin += 1
-            low = _slacks(x, sidx, C, h, s, S0, S)
             if not low > 0.0:
                 return 1, it, relin, hist[: it + 1]
     return 2, MAX_ITER, relin, hist
@@ -570,8 +616,11 @@ def ipm_jerk(s, pd, rows, mrows, d3, bmax, jerk_bounds, b_ref, lower_bound, rtol
     neg = d < 0
     eps_max = float(np.min(s0[neg] / -d[neg])) if neg.any() else np.inf
     x = EPS0 * min(eps_max, 1e6) * x0
-    status, steps, relin, hist = _solve(x, sidx, C, h, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar,
-                                        jbase, jp, jlo, jhi, S0, rtol, math.sqrt(B))
+    Jv = np.maximum(np.abs(jlo), np.abs(jhi))
+    F = _band_positions(sidx, W)
+    status, steps, relin, hist = _solve(x, sidx, F, C, h, bpos, ds, K, eq_pos, eq_idx, eq_val, isvar, jp,
+                                        np.ascontiguousarray(jbase[:, 2] / Jv), jhi / Jv, jlo / Jv, S0, rtol,
+                                        math.sqrt(B))
     if status != 0:
         raise IpmFailure(f"jerk-limited retiming: the interior-point method {'failed in a Newton step' if status == 1 else 'did not converge'}"
                          f" after {steps} steps")
