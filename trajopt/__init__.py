@@ -7,8 +7,9 @@ of them, ``Limits(velocity, acceleration, torque, jerk=..., extra=[...])`` build
 the path's states (refined until the sampled trajectory meets the limits, :mod:`trajopt.grid`) and
 returns a :class:`Trajectory`: for gamma = 0 by compiled reachability (:mod:`trajopt.reachability`,
 :mod:`trajopt.polish`), for gamma > 0 (time-energy) or ``method="socp"`` by the SOCP of Verscheure
-et al. (2009) with Clarabel (:mod:`trajopt.socp`), with a jerk limit by a sequence of SOCPs
-(:mod:`trajopt.jerk`); ``traj.sample(dt)`` gives t, q, qd, qdd, tau (and the jerk)
+et al. (2009) with Clarabel (:mod:`trajopt.socp`), with a jerk limit by a convex-concave procedure
+(:mod:`trajopt.jerk`) solved by a compiled interior-point method (:mod:`trajopt.jerk_ipm`; Clarabel SOCPs
+as the reference and for gamma > 0); ``traj.sample(dt)`` gives t, q, qd, qdd, tau (and the jerk)
 arrays; ``check_trajectory`` re-checks the spline with a validity callable; ``trajopt.plots`` draws
 the thesis' figures. SI units throughout (rad, s, N m). No simulator or planner imports; numba is
 loaded with the package (the path spline is compiled, ``trajopt.spline``).

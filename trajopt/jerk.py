@@ -1,4 +1,6 @@
-"""Jerk-limited time(-energy)-optimal retiming: a sequence of convex problems (SOCPs, Clarabel).
+"""Jerk-limited time(-energy)-optimal retiming: a sequence of convex problems, solved by the compiled
+interior-point method of :mod:`trajopt.jerk_ipm` (:func:`solve_jerk_fast`, method "jerk", gamma = 0) or
+as SOCPs by Clarabel (:func:`solve_jerk`, method "jerk-socp", the reference, any gamma).
 
 Discretisation (grid s_0..s_K, rest to rest): b_k = s'^2 and a_k = s'' at the grid points, s'' linear in
 s inside an interval, so b_{k+1} - b_k = (a_k + a_{k+1}) ds_k. The first and the last interval start and

@@ -11,7 +11,8 @@ __all__ = ["JointJerk"]
 class JointJerk(_PerJoint, Constraint):
     """lower_i <= dddq_i <= upper_i (rad/s^3), lower < 0 < upper, with the joint jerk
     dddq = q'(s) s''' + 3 q''(s) s' s'' + q'''(s) s'^3: not convex in the speed profile, so it has its
-    own solver (:func:`trajopt.jerk.solve_jerk`, a sequence of convex problems)."""
+    own solvers (:mod:`trajopt.jerk`: a sequence of convex problems, by the compiled interior-point method of
+    :mod:`trajopt.jerk_ipm` or by Clarabel)."""
 
     name, unit = "jerk", "rad/s^3"
     order = 3
