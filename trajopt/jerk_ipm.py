@@ -1,27 +1,32 @@
 """Fast jerk-limited retiming: the convex-concave procedure of :mod:`trajopt.jerk` solved by a compiled
-(numba) log-barrier interior-point method on the problem's banded structure, instead of Clarabel.
+(numba) primal-dual interior-point method on the problem's banded structure, instead of Clarabel.
 
 Same discretisation and the same convex inner approximation of the jerk limit as :mod:`trajopt.jerk`
 (b = s'^2 and a = s'' at the grid points, s'' linear in s inside an interval, constant-jerk start and
 stop; the jerk row |L| <= J / sqrt(b) replaced by its tangent at a reference b_ref, which lies inside
 it). The variables are x = (b_p, a_p) at the interior grid points p = 1..K-1 (b, a scaled by B); the
 time T(b) = sum 2 ds_k / (sqrt(b_k) + sqrt(b_{k+1})) (3 ds / sqrt(b) on the first and last interval) is
-convex in b, every limit is a row of at most three variables of two neighbouring points, and the
-equalities (the trapezoid b_{k+1} - b_k = (a_k + a_{k+1}) ds_k, the constant-jerk ends) link
-neighbours only. So every Newton step of the barrier problem min t T(x) - sum log(slack) s.t. E x = 0 is
-one banded KKT solve: ordering the unknowns point by point (b_p, a_p, then the multipliers of the
-equalities at p) makes it symmetric quasi-definite with bandwidth 5 (a small negative diagonal on the
-multipliers), factorised by LDL^T without pivoting in O(K).
+convex in b, every limit is a side c . x <= h of at most three variables of two neighbouring points,
+and the equalities E x = 0 (the trapezoid b_{k+1} - b_k = (a_k + a_{k+1}) ds_k, the constant-jerk
+ends) link neighbours only. So every Newton system of the interior-point method (Hessian of T plus
+sum (lambda / s) c c^T, with E) is one banded KKT solve: ordering the unknowns point by point (b_p,
+a_p, then the multipliers of the equalities at p) makes it symmetric quasi-definite with bandwidth 5
+(a tiny negative diagonal on the multipliers), factorised by LDL^T without pivoting in O(K) and used
+twice per iteration (Mehrotra's predictor and corrector).
+
+Rows that cannot bind are dropped before solving (:func:`_prune2d`: a grid point's acceleration and
+torque sides outside its (s'', s'^2) polygon; :func:`_jerk_needed`: a joint's jerk row implied by the
+joint with the narrowest range of ds''/ds there); the midpoint rows, pruned under an assumed bound on
+s'^2 there, are checked at the solution and the solve repeated without that pruning if one is exceeded.
 
 The start is strictly feasible by construction: a smooth rest-to-rest profile (s'' = cos(pi s), exact
-in the discretisation) scaled down until every row has slack (every limit is met at rest). t grows by
-`MU` after each centring, and after each centring the jerk rows are moved to the current b (the
-convex-concave step: the current point stays strictly feasible, the time can only fall). The first
+in the discretisation) scaled down until every side has slack (every limit is met at rest). The first
 linearisation is at the jerk-free optimum (floored at 1e-3 of its largest value), as in
-:mod:`trajopt.jerk`. It stops when the barrier's duality gap (rows / t) is below `GAP` of the time and
-a re-linearisation changes the time by less than `rtol`. Every iterate meets every row of the inner
-approximation, hence the limits, at the grid points and interval midpoints; the sampled check of
-:func:`trajopt.retime` then verifies the trajectory densely.
+:mod:`trajopt.jerk`; once its duality gap is below `RELIN_GAP` of the time, the jerk rows are moved to
+every new iterate (the convex-concave step: the iterate stays strictly feasible). It stops when the gap
+is below `GAP` of the time and the time changes by less than `rtol` between iterations. Every iterate
+meets every row of the inner approximation, hence the limits, at the grid points and interval
+midpoints; the sampled check of :func:`trajopt.retime` then verifies the trajectory densely.
 """
 
 from __future__ import annotations
@@ -43,7 +48,8 @@ GAP = 1e-4
 RELIN_GAP = 0.2
 #: iterations at most
 MAX_ITER = 200
-DEBUG = False
+#: the start: complementarity lambda s = MU0 T / (sides), the profile at EPS0 of the largest feasible
+#: scale; each step goes STEP of the way to the boundary
 MU0, EPS0, STEP = 10.0, 0.5, 0.99
 #: the first linearisation floors the reference at this fraction of its largest value (a cusp of the
 #: jerk-free profile would otherwise pin b there to nearly zero)
@@ -577,8 +583,6 @@ def ipm_jerk(s, pd, rows, mrows, d3, bmax, jerk_bounds, b_ref, lower_bound, rtol
     C = np.ascontiguousarray(np.concatenate([v[up], -v[dn], np.zeros((2 * nj, 3))]))
     h = np.concatenate([hu[up], -hl[dn], np.zeros(2 * nj)])
     S0 = int(up.sum() + dn.sum())
-    if DEBUG:
-        print("sides: static", S0, "of them b rows", 3 * (K - 1), "jerk", 2 * nj, "of", 2 * len(kk) * dq.shape[1] * 2 * len(jerk_bounds))
     xref = np.zeros(n)
     xref[bpos[inner]] = np.asarray(b_ref, dtype=float)[inner] / B
     _jerk_sides(xref, REF_FLOOR, math.sqrt(B), jbase, jp, jlo, jhi, sidx, C, h, S0, bpos)
