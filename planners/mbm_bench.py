@@ -4,11 +4,12 @@
 Per problem: whether its start and goal are valid for the planning checker and for PyBullet (the
 reason when not); RRT-Connect (or another planner) with ``time_limit``; planning time (OMPL's
 ``solve``), simplification time (the simplification steps alone, without the dense re-check and the
-interpolation), path length (joint-space Euclidean, rad) before and after simplification, the
-checker's checks while planning, and whether an independent PyBullet ``World`` accepts every segment
+interpolation), the whole ``planners.plan`` call's wall-clock time (input checks, planning,
+simplification, the dense re-check: what a user waits for), path length (joint-space Euclidean, rad)
+before and after simplification, the checker's checks while planning, and whether an independent PyBullet ``World`` accepts every segment
 of the returned path at ``RECHECK_RESOLUTION`` (0.2 degrees per joint). Per family and overall:
-solved / valid / total and the statistics (min, 25%, median, mean, 75%, 95%, max) of planning time;
-the medians and means of the rest; the kernel's own time per configuration, from batches of random
+solved / valid / total and the statistics (min, 25%, median, mean, 75%, 95%, max) of planning time
+and of the whole call; the medians and means of the rest; the kernel's own time per configuration, from batches of random
 configurations in the problems' scenes (fastest of three runs), against the planning time per check
 (the rest is OMPL and Python).
 """
@@ -60,10 +61,12 @@ def run_problem(problem: MbmProblem, checker, world: CollisionChecker, planner: 
     if not record["valid"]:
         record["solved"] = False
         return record
+    t0 = time.perf_counter()
     plan = planners.plan(checker, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed,
                          min_states=min_states, **(params or {}))
+    call_time = time.perf_counter() - t0
     record.update(
-        solved=bool(plan.solved), planning_time=plan.planning_time,
+        solved=bool(plan.solved), planning_time=plan.planning_time, call_time=call_time,
         simplify_time=float(sum(v for k, v in plan.step_times.items() if k not in NOT_SIMPLIFYING)),
         postprocess_time=plan.simplify_time, length_before=plan.length_before_simplify, length_after=plan.length,
         checks=int(plan.checks_by_step.get("planning", 0)), notes=list(plan.notes),
@@ -131,6 +134,7 @@ def summarise(records: list[dict]) -> dict:
             "total": len(rows), "valid": sum(r["valid"] for r in rows), "valid_both": sum(r["valid_both"] for r in rows),
             "solved": len(solved), "bullet_accepts": sum(r.get("bullet_accepts", False) for r in solved),
             "planning_time": _stats([r["planning_time"] for r in solved]),
+            "call_time": _stats([r["call_time"] for r in solved]),
             "simplify_time": _stats([r["simplify_time"] for r in solved]),
             "length_before": _stats([r["length_before"] for r in solved]),
             "length_after": _stats([r["length_after"] for r in solved]),
@@ -140,17 +144,31 @@ def summarise(records: list[dict]) -> dict:
     return out
 
 
+#: VAMP's published figures (RRT-Connect, one core of a Ryzen 9 7950X, seven families, 700 problems; VAMP's
+#: README and scripts/README): median seconds of planning, of simplification, and of the two together.
+VAMP_PUBLISHED = {"planning": 35e-6, "simplification": 57e-6, "planning_and_simplification": 99e-6}
+
+
 def table(summary: dict) -> str:
-    """The summary as a text table (times in ms, lengths in rad)."""
+    """The summary as a text table (times in ms, lengths in rad): planning time's statistics, the
+    simplification's median, the whole ``plan()`` call's median and 95th percentile, then VAMP's
+    published figures for comparison."""
     head = (f"{'family':<18}{'solved/valid/total':>19}{'bullet ok':>10}{'min':>8}{'p25':>8}{'median':>8}{'mean':>8}"
-            f"{'p75':>8}{'p95':>8}{'max':>9}{'simplify':>9}{'len before':>11}{'len after':>10}{'checks':>8}{'us/check':>9}")
-    lines = [head, " " * 56 + "planning time (ms)" + " " * 21 + "median ms   mean (rad)   mean (rad)  median   median"]
+            f"{'p75':>8}{'p95':>8}{'max':>9}{'simplify':>9}{'call':>8}{'call':>8}{'len before':>11}{'len after':>10}"
+            f"{'checks':>8}{'us/check':>9}")
+    lines = [head, " " * 56 + "planning time (ms)" + " " * 21 + "median ms  median   p95   mean (rad)   mean (rad)"
+             "  median   median"]
     for family, s in summary.items():
-        t = s["planning_time"]
+        t, c = s["planning_time"], s["call_time"]
         lines.append(
             f"{family:<18}{s['solved']:>7}/{s['valid']}/{s['total']:<7}{s['bullet_accepts']:>8}  "
             + "".join(f"{1e3 * t[k]:>8.2f}" for k in ("min", "p25", "median", "mean", "p75", "p95"))
-            + f"{1e3 * t['max']:>9.1f}{1e3 * s['simplify_time']['median']:>9.2f}{s['length_before']['mean']:>11.2f}"
+            + f"{1e3 * t['max']:>9.1f}{1e3 * s['simplify_time']['median']:>9.2f}{1e3 * c['median']:>8.2f}"
+            f"{1e3 * c['p95']:>8.2f}{s['length_before']['mean']:>11.2f}"
             f"{s['length_after']['mean']:>10.2f}{s['checks']['median']:>8.0f}{1e6 * s['time_per_check']['median']:>9.1f}"
         )
+    v = VAMP_PUBLISHED
+    lines.append(f"VAMP (published, 7 families, Ryzen 9 7950X): planning median {1e3 * v['planning']:.3f} ms, "
+                 f"simplification median {1e3 * v['simplification']:.3f} ms, planning + simplification median "
+                 f"{1e3 * v['planning_and_simplification']:.3f} ms")
     return "\n".join(lines)
