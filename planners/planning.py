@@ -100,12 +100,18 @@ def plan(
     (other arguments) before planning. Returns a ``Plan``; no exact solution gives ``solved=False``.
     """
     with verifier_for(checker, verifier) as dense:
+        checks0 = checker.checks
         request = make_request(
             checker, start, goal, planner=planner, time_limit=time_limit, seed=seed, simplify=simplify,
             min_states=min_states, resolution=resolution, goal_pose=goal_pose, optimize=optimize,
             verify_resolution=verify_resolution, verifier=dense, sampler=sampler, params=planner_params,
         )
-        return run(request, verbose=verbose)
+        asked = checker.checks - checks0  # the start and goal checks
+        result = run(request, verbose=verbose)
+        if asked:
+            result.checks += asked
+            result.checks_by_step["request"] = asked
+        return result
 
 
 def run(request: PlanRequest, verbose: bool = False) -> Plan:

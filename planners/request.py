@@ -188,10 +188,10 @@ def check_configuration(checker, q, which: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         bad = [i + 1 for i in range(n) if not math.isfinite(arr[i])]
         raise InvalidQuery(which, f"{which} joint {bad[0]} is {arr[bad[0] - 1]} (NaN or infinite)")
-    reason = checker.why_invalid(arr)
-    if reason is not None:
-        raise InvalidQuery(which, f"{which} configuration is invalid: {reason}")
-    return arr
+    if checker.is_valid(arr):  # one check; the sentence only for an invalid configuration
+        return arr
+    reason = checker.why_invalid(arr) or "the checker calls it invalid"
+    raise InvalidQuery(which, f"{which} configuration is invalid: {reason}")
 
 
 def goal_configurations(checker, goal, goal_pose, start_q: np.ndarray) -> list[np.ndarray]:

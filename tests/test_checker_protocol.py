@@ -246,27 +246,17 @@ def test_benchmark_runs_on_the_stand_in(robot, tmp_path):
     assert (tmp_path / "cellplan.json").is_file() and (tmp_path / "cellplan.db").is_file()
 
 
-class CountingChecker(SphereChecker):
-    """The stand-in, counting ``why_invalid`` calls (the input checks of a query)."""
-
-    __slots__ = ("asked",)
-
-    def __init__(self, robot: Robot):
-        super().__init__(robot)
-        self.asked = 0
-
-    def why_invalid(self, q) -> str | None:
-        self.asked += 1
-        return super().why_invalid(q)
-
-
-def test_a_benchmark_checks_its_query_once_not_per_run(robot, tmp_path):
+def test_a_benchmark_checks_its_query_once_not_per_run(robot, tmp_path, monkeypatch):
+    import planners.request
     from planners.benchmark import run_benchmark
 
-    checker = CountingChecker(robot)
+    asked = []
+    check = planners.request.check_configuration
+    monkeypatch.setattr(planners.request, "check_configuration", lambda c, q, which: asked.append(which) or check(c, q, which))
+    checker = SphereChecker(robot)
     result = run_benchmark(checker, START, GOAL, ["RRTConnect", "RRT"], runs=3, time_limit=10.0,
                            out_dir=str(tmp_path), use_ompl=False, progress=False)
-    assert checker.asked == 2  # the start and the goal, once for six runs
+    assert asked == ["start", "goal"]  # the start and the goal, once for six runs
     own = result.summary()["RRTConnect"]["own"]
     assert own["runs"] == 3 and own["not_found"] == 0 and own["call_median"] >= own["time_median"] > 0
 

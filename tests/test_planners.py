@@ -141,7 +141,7 @@ def test_bad_queries_are_refused_before_planning(make_world, start, goal, match)
     with pytest.raises(InvalidQuery, match=match) as info:
         plan(world, start, goal)
     assert info.value.which in ("start", "goal")
-    assert world.checks - checks <= 1  # no planning happened
+    assert world.checks - checks <= 2  # the start and goal checks at most: no planning happened
 
 
 def test_start_in_collision_names_the_link_pair(make_world):
