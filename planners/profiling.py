@@ -5,7 +5,7 @@ Python (everything else: the callbacks' glue, the request, numpy, the post-proce
 time and each step's time (``Plan.planning_time`` and ``Plan.step_times``), and under ``cProfile``
 (timed by this thread's CPU clock, so waiting for a core on a busy machine counts nowhere), whose own
 time per function (``tottime``) is summed by where the function lives: the compiled kernels
-(``envs.collision.fast.kernels`` and ``gjk``: numba dispatchers, which cProfile sees as Python
+(``envs.collision.fast.kernels``, ``gjk``, ``sweep`` and ``paths``: numba dispatchers, which cProfile sees as Python
 functions, their argument unboxing included), OMPL (cProfile does not see nanobind's methods, so their
 C++ work counts in the own time of the few functions that call the bindings, ``OMPL_CALLERS``, their
 few Python lines included; Python callbacks from OMPL count where they run), and the rest. The profiler slows Python down, so its
@@ -25,7 +25,8 @@ import numpy as np
 from planners.planning import plan
 
 #: Files whose functions count as the collision kernels.
-KERNEL_FILES = ("envs/collision/fast/kernels.py", "envs/collision/fast/gjk.py")
+KERNEL_FILES = ("envs/collision/fast/kernels.py", "envs/collision/fast/gjk.py", "envs/collision/fast/sweep.py",
+                "envs/collision/fast/paths.py")
 
 #: (file, function) of the functions whose own time is OMPL's C++ work: they call the bindings
 #: (solve, set-up, planner, query, simplifier steps, reading states) and little else.

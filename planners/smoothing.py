@@ -44,7 +44,11 @@ def subdivide(P: np.ndarray) -> np.ndarray:
 def smooth_bspline(checker: "CollisionChecker", P: np.ndarray, resolution: float, max_steps: int = MAX_STEPS,
                    min_change: float = MIN_CHANGE) -> np.ndarray:
     """The path ``P`` ((N, n) rad, valid edges) smoothed as OMPL's ``smoothBSpline`` smooths it, the
-    edges checked at OMPL's states every ``resolution`` rad (Euclidean). Returns a new array."""
+    edges checked at OMPL's states every ``resolution`` rad (Euclidean). Returns a new array. A checker
+    that declares ``abilities.compiled_smoothing`` (the fast backend) runs it all in one compiled call,
+    with the same states."""
+    if checker.abilities.compiled_smoothing:
+        return checker.smooth_bspline(P, resolution, max_steps, min_change)
     P = np.array(P, dtype=float)
     if len(P) < 3:
         return P

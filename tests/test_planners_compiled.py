@@ -5,6 +5,7 @@ change no seeded result, and ``plan_many`` over processes in query order."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -51,12 +52,25 @@ def _raw_solutions(checker, seeds):
     return out
 
 
-def test_numpy_smoothing_and_interpolation_give_ompls_own_states(fast):
+class _NumpySmoothing:
+    """The fast checker without its compiled smoothing: ``smooth_bspline`` then runs in numpy."""
+
+    def __init__(self, checker):
+        self._checker = checker
+        self.abilities = dataclasses.replace(checker.abilities, compiled_smoothing=False)
+
+    def __getattr__(self, name):
+        return getattr(self._checker, name)
+
+
+def test_numpy_and_compiled_smoothing_and_interpolation_give_ompls_own_states(fast):
     for path, setup in _raw_solutions(fast, range(4)):
         P = states(path, 6)
-        ours_smooth, ours_interp = smooth_bspline(fast, P, planners.PLANNING_RESOLUTION), interpolate(P, 40)
+        compiled = smooth_bspline(fast, P, planners.PLANNING_RESOLUTION)  # one kernel call
+        ours_smooth, ours_interp = smooth_bspline(_NumpySmoothing(fast), P, planners.PLANNING_RESOLUTION), interpolate(P, 40)
         og.PathSimplifier(setup.si).smoothBSpline(path)  # OMPL's, through the same whole-edge validator
         assert np.array_equal(ours_smooth, states(path, 6)) and len(ours_smooth) > len(P)
+        assert np.array_equal(compiled, ours_smooth)
         theirs = og.PathGeometric(setup.si, [setup.state(q) for q in P])
         theirs.interpolate(40)
         assert ours_interp.shape == (40, 6) and np.array_equal(ours_interp, states(theirs, 6))
@@ -77,14 +91,14 @@ def test_batched_motion_checks_decide_as_motion_by_motion_checks(fast, world, rn
     expected = np.array([fast.motion_valid(a, b, DENSE) for a, b in zip(P[:-1], P[1:])])
     assert 0 < expected.sum() < len(expected)
     before = fast.checks
-    np.testing.assert_array_equal(segments_valid(fast, P, DENSE), expected)  # one batch
-    assert fast.checks - before > len(P) * 10
+    np.testing.assert_array_equal(segments_valid(fast, P, DENSE), expected)  # one batch, swept with proven skips
+    assert fast.checks - before >= len(P) - 1
     np.testing.assert_array_equal(segments_valid(world, P, DENSE), expected)
 
 
 def test_the_fast_backend_verifies_its_own_paths_and_pybullet_on_request(fast, world):
     own = planners.plan(fast, START, GOAL, seed=2)
-    assert own.solved and own.verifier == "fast" and own.checks_by_step["verify"] > 1800
+    assert own.solved and own.verifier == "fast" and 0 < own.checks_by_step["verify"] < 1800  # proven skips
     assert own.path.shape[0] >= 20 and np.array_equal(own.path[0], START) and np.array_equal(own.path[-1], GOAL)
     assert all(world.motion_valid(a, b, DENSE) for a, b in zip(own.path[:-1], own.path[1:]))
     by_bullet = planners.plan(fast, START, GOAL, seed=2, verifier="bullet")

@@ -49,7 +49,10 @@ class Abilities:
     rows costs far less than m ``is_valid`` calls (planners then check whole paths and edge sets as
     one batch). ``motion_batches``: it has ``motions_valid(A, B, steps) -> (m,) bool``, deciding the
     straight motions ``A[j] -> B[j]`` ((m, n) rad) at ``steps[j]`` equal segments each (ends included)
-    in one call, without input checks (planners prefer it to a batch of states they build). ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
+    in one call, without input checks (planners prefer it to a batch of states they build).
+    ``compiled_smoothing``: it has ``smooth_bspline(P, resolution, max_steps, min_change) -> (N', n)``,
+    ``planners.smoothing.smooth_bspline``'s result (OMPL's smoothBSpline, the same states bit for bit)
+    in one compiled call. ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
     planned with this checker before it is returned, or None when the checker's own dense re-check
     is enough; that verifier is built by ``envs.collision.factory.make_verifier`` for the same robot,
     scene and margin, and closed by whoever built it."""
@@ -58,6 +61,7 @@ class Abilities:
     edge_checks: bool = False
     batch_checks: bool = False
     motion_batches: bool = False
+    compiled_smoothing: bool = False
     verify_with: str | None = None
 
 

@@ -28,10 +28,10 @@ import numpy as np
 
 from envs.collision.protocol import MOTION_RESOLUTION, Abilities, motion_steps
 from envs.collision.configs import as_configuration, as_configurations, contact_sentence, limit_violation
-from envs.collision.fast import kernels
+from envs.collision.fast import kernels, paths, sweep
 from envs.collision.fast.gjk import HULL, collides, gjk
-from envs.collision.fast.geometry import (KIND_MESH, RobotGeometry, SceneGeometry, penetration_estimate, robot_geometry,
-                                          scene_geometry)
+from envs.collision.fast.geometry import (CHAIN_REVOLUTE, KIND_MESH, RobotGeometry, SceneGeometry, penetration_estimate,
+                                          robot_geometry, scene_geometry)
 from envs.robot import Robot
 from scenes import Scene, load as load_scene
 
@@ -41,6 +41,29 @@ PARALLEL_ROWS = 20000
 #: An object this close (m) to the base, or closer than ``margin`` by at most this much, counts as
 #: touching it (allowed, as in World): GJK's tolerance is 1e-7 m.
 BASE_TOUCH_TOL = 1e-6
+
+
+def joint_reach(g: RobotGeometry) -> np.ndarray | None:
+    """``reach`` (n, S) of ``sweep.motion_rates``: ``reach[j, s]`` (m) bounds the distance from joint
+    j's axis to any point of shape s for every configuration, for the joints that move it (0 for the
+    others): the origin of link frame j + 1 lies on joint j's axis, and the path from it along the
+    frame origins of the links up to the shape's link, to the shape's centre and out to its bounding
+    sphere is a chain of configuration-independent lengths when every joint turns (their distances
+    are measured once at q = 0). None for a robot with a prismatic joint (its lengths change with q):
+    its motions are then checked state by state."""
+    n = g.lower.shape[0]
+    if g.dh.shape[1] != 5 and np.any(g.dh[:, 15] != CHAIN_REVOLUTE):
+        return None
+    L = np.empty((n + 1, 3, 4))
+    kernels.link_frames(np.zeros(n), g.dh, L)
+    hop = np.zeros(n + 1)  # hop[i]: |origin of frame i + 1 - origin of frame i|, i >= 1
+    hop[1:n] = np.linalg.norm(L[2:, :, 3] - L[1:n, :, 3], axis=1)
+    reach = np.zeros((n, len(g.link)))
+    for s, k in enumerate(g.link):
+        tail = float(np.linalg.norm(g.local[s, :, 3])) + float(g.bound[s])
+        for j in range(k):
+            reach[j, s] = hop[j + 1:k].sum() + tail
+    return np.ascontiguousarray(reach)
 
 
 class FastChecker:
@@ -56,7 +79,8 @@ class FastChecker:
     external resources; ``close()`` and the context manager exist for the protocol.
     """
 
-    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True, motion_batches=True)
+    abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True, motion_batches=True,
+                          compiled_smoothing=True)
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
                  threads: int = 1):
@@ -73,6 +97,7 @@ class FastChecker:
         g = self._rg
         self._robot_args = (g.dh, g.lower, g.upper, g.link, g.kind, g.radius, g.local, g.dims, g.bound, g.self_pairs)
         self._lower, self._upper = g.lower.tolist(), g.upper.tolist()
+        self._reach = joint_reach(g)
         self.scene: Scene = Scene("empty", ())
         self.set_scene(scene if scene is not None else Scene("empty", ()))
         # Load the single-state and edge kernels now (from numba's cache: milliseconds), so that the
@@ -89,11 +114,12 @@ class FastChecker:
         scene = load_scene(scene) if isinstance(scene, str) else scene
         sg = scene_geometry(scene)
         offset = len(self._rg.verts)
-        self._check_base_clear(scene, sg, np.concatenate([self._rg.verts, sg.verts]), offset)
+        # One vertex array for the kernels: the robot's mesh hulls (URDF robots) first, with their
+        # neighbours on the hull, then the scene's.
+        verts = self._rg.vertex_table(sg.verts)
+        self._check_base_clear(scene, sg, verts, offset)
         self._sg: SceneGeometry = sg
-        # One vertex array for the kernels: the robot's mesh hulls (URDF robots) first, then the scene's.
-        offset = len(self._rg.verts)
-        self._verts = np.ascontiguousarray(np.concatenate([self._rg.verts, sg.verts])) if offset else sg.verts
+        self._verts = verts
         self._scene_args = (sg.kind, sg.radius, sg.rot, sg.center, sg.dims, sg.vstart + offset, sg.vcount,
                             self._verts, sg.lo, sg.hi)
         self._args = self._robot_args + self._scene_args + (self.margin,)
@@ -103,7 +129,7 @@ class FastChecker:
         """World's refusal: an object other than the floor closer than ``margin`` to the base (``verts``:
         the robot's hull vertices, then the scene's from row ``offset``)."""
         rg = self._rg
-        W, keep = np.empty((8, 3)), np.empty(6, dtype=np.int64)
+        W, keep = np.empty((8, 3)), np.empty(8, dtype=np.int64)
         frames = self.robot.link_frames(self.robot.home)
         C, R = np.zeros((len(rg.link), 3)), np.zeros((len(rg.link), 3, 3))
         kernels.pose_shapes(frames[:, :3, :], rg.link, rg.local, C, R, rg.kind)
@@ -128,7 +154,7 @@ class FastChecker:
         it (a mesh hull as a hull of its posed vertices)."""
         rg = self._rg
         if rg.kind[s] != KIND_MESH:
-            return rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s], None
+            return rg.kind[s], rg.radius[s], np.c_[R[s], C[s]], rg.dims[s, :3], None
         start, count = int(rg.dims[s, 0]), int(rg.dims[s, 1])
         hull = rg.verts[start:start + count] @ R[s].T + C[s]
         return HULL, rg.radius[s], np.c_[np.eye(3), C[s]], np.zeros(3), hull
@@ -202,12 +228,29 @@ class FastChecker:
 
     def motions_valid(self, A, B, steps) -> np.ndarray:
         """Whether each straight motion ``A[j] -> B[j]`` ((m, n) finite rad) is valid at ``steps[j]`` + 1
-        equally spaced states (ends included; (m,) integers >= 1), checked raked as ``motion_valid``
-        checks, all m in one compiled call: (m,) bool. No input checks: for the planners' dense
-        re-check and simplification (``planners.batch_checks``)."""
+        equally spaced states (ends included; (m,) integers >= 1), all m in one compiled call: (m,)
+        bool, the verdicts of checking every state. Motions with states close together (the dense
+        re-check's 0.2 degrees) are swept from both ends, each checked state's clearance proving the
+        next ones valid without checking them (``envs.collision.fast.sweep``; ``checks`` counts only
+        the states checked: about a sixteenth on the thesis' paths); others, and every motion of a
+        robot with a prismatic joint, are checked raked as ``motion_valid`` checks. No input checks:
+        for the planners' dense re-check and simplification (``planners.batch_checks``)."""
         A, B = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float)
         out = np.empty(len(A), dtype=np.bool_)
-        self.checks += kernels.check_motions(A, B, np.ascontiguousarray(steps, dtype=np.int64), out, *self._args)
+        steps = np.ascontiguousarray(steps, dtype=np.int64)
+        if self._reach is None:
+            self.checks += kernels.check_motions(A, B, steps, out, *self._args)
+        else:
+            self.checks += sweep.sweep_motions(A, B, steps, out, sweep.SKIP_CAP, self._reach, *self._args)
+        return out
+
+    def smooth_bspline(self, P, resolution: float, max_steps: int, min_change: float) -> np.ndarray:
+        """``planners.smoothing.smooth_bspline(self, P, resolution, max_steps, min_change)`` in one
+        compiled call (``envs.collision.fast.paths``): the same states, bit for bit. ``P``: (N, n) rad
+        with valid edges; no input checks."""
+        P = np.ascontiguousarray(P, dtype=float)
+        out, count = paths.smooth_bspline(P, float(resolution), int(max_steps), float(min_change), *self._args)
+        self.checks += count
         return out
 
     def why_invalid(self, q) -> str | None:

@@ -52,9 +52,12 @@ class RobotGeometry:
     ``dh`` (n, 5): d, a, cos(alpha), sin(alpha), offset per joint (m, -, -, rad); ``lower``/``upper`` (n,) rad,
     the limits as every backend compares them (``envs.collision.protocol.limit_bounds``: widened by a float32 spacing); ``link`` (S,)
     link index (0 = base); ``kind`` (S,); ``radius`` (S,) m; ``local`` (S, 3, 4) pose in the link frame;
-    ``dims`` (S, 3) m; ``bound`` (S,) radius (m) of a sphere about the pose centre enclosing the shape;
+    ``dims`` (S, 4) m (a primitive's three, then 0; a mesh: its first vertex row, vertex count, and its
+    bounding capsule's half-length and radius, the capsule along the shape frame's z axis through its
+    centre: ``bounding_capsule``); ``bound`` (S,) radius (m) of a sphere about the pose centre enclosing the shape;
     ``self_pairs`` (P, 2) shape indices checked against each other; ``names``: link name per shape;
-    ``verts`` (V, 3) the vertices of the robot's mesh hulls (``KIND_MESH``), each in its shape's frame.
+    ``verts`` (V, 3) the vertices of the robot's mesh hulls (``KIND_MESH``), each in its shape's frame;
+    ``neighbours`` (V, K) the rows of each vertex's neighbours on its hull, -1 padded (``hull_neighbours``).
     A URDF robot's ``dh`` is its joint chain instead (n, ``CHAIN_COLUMNS``)."""
 
     dh: np.ndarray
@@ -69,6 +72,34 @@ class RobotGeometry:
     self_pairs: np.ndarray
     names: tuple[str, ...]
     verts: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    neighbours: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=np.int64))
+
+    def vertex_table(self, scene_verts: np.ndarray) -> np.ndarray:
+        """The kernels' vertex array: the robot's hull vertices, then ``scene_verts`` ((Vs, 3), the
+        scene's), (V + Vs, 3 + K): coordinates, then for a robot vertex the rows of its neighbours
+        on its hull (-1 after the last; ``gjk`` climbs them to a support point), as floats. (V + Vs, 3)
+        when the robot has no meshes."""
+        if len(self.verts) == 0:
+            return np.ascontiguousarray(scene_verts)
+        table = np.full((len(self.verts) + len(scene_verts), 3 + self.neighbours.shape[1]), -1.0)
+        table[:, :3] = np.concatenate([self.verts, scene_verts])
+        table[: len(self.verts), 3:] = self.neighbours
+        return table
+
+
+def hull_neighbours(vertices: np.ndarray, first: int) -> list[list[int]]:
+    """For each of a hull's ``vertices`` ((V, 3), every one a vertex of their convex hull), the rows
+    (``first`` + index) of the vertices it shares an edge with (qhull's triangulated facets: every
+    edge of the hull, and facet diagonals), so that climbing from any vertex to a neighbour farther
+    along a direction, while there is one, ends at a farthest vertex."""
+    from scipy.spatial import ConvexHull
+
+    near: list[set[int]] = [set() for _ in range(len(vertices))]
+    for a, b, c in ConvexHull(vertices).simplices:
+        near[a] |= {b, c}
+        near[b] |= {a, c}
+        near[c] |= {a, b}
+    return [sorted(first + int(j) for j in row) for row in near]
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,9 +174,47 @@ def robot_geometry(robot: Robot) -> RobotGeometry:
     return RobotGeometry(
         dh=np.ascontiguousarray(dh), lower=np.ascontiguousarray(lower), upper=np.ascontiguousarray(upper),
         link=np.array(link, dtype=np.int64), kind=np.array(kind, dtype=np.int64), radius=np.array(radius),
-        local=np.ascontiguousarray(np.array(local)), dims=np.array(dims), bound=np.array(bound),
+        local=np.ascontiguousarray(np.array(local)), dims=_dims4(dims), bound=np.array(bound),
         self_pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), names=tuple(names),
     )
+
+
+def _dims4(dims: list) -> np.ndarray:
+    """The robot's ``dims`` rows as an (S, 4) array (primitives: their three, then 0)."""
+    out = np.zeros((len(dims), 4))
+    for s, row in enumerate(dims):
+        out[s, : len(row)] = row
+    return out
+
+
+#: Slack (m) added to a bounding capsule's radius and half-length, so that round-off never leaves a
+#: vertex outside it.
+CAPSULE_SLACK = 1e-9
+
+
+def bounding_capsule(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """A capsule enclosing a mesh hull's ``vertices`` ((V, 3) m, in the mesh's frame), along their
+    principal axis: (the vertices in the capsule's frame (V, 3), that frame in the mesh's (3, 4:
+    rotation | centre, its z axis the capsule's axis), half-length m, radius m). The radius is the
+    largest distance of a vertex from the axis, the half-length the least that then holds every vertex
+    (each with ``CAPSULE_SLACK`` to spare), so the capsule holds the hull; the centre is the middle of
+    the vertices' extent along and across the axis, which keeps the bounding sphere tight too."""
+    centred = vertices - (vertices.min(axis=0) + vertices.max(axis=0)) / 2.0
+    _, vectors = np.linalg.eigh(np.cov(centred.T) if len(centred) > 1 else np.eye(3))
+    rot = vectors[:, ::-1].copy()  # principal axis last would be column 0: put it on z
+    rot = rot[:, [1, 2, 0]]
+    if np.linalg.det(rot) < 0:
+        rot[:, 0] = -rot[:, 0]
+    local = centred @ rot
+    mid = (local.min(axis=0) + local.max(axis=0)) / 2.0
+    local = local - mid
+    radial = np.hypot(local[:, 0], local[:, 1])
+    cap = float(radial.max()) + CAPSULE_SLACK
+    half = max(0.0, float(np.max(np.abs(local[:, 2]) - np.sqrt(np.maximum(cap * cap - radial * radial, 0.0)))))
+    frame = np.zeros((3, 4))
+    frame[:, :3] = rot
+    frame[:, 3] = (vertices.min(axis=0) + vertices.max(axis=0)) / 2.0 + rot @ mid
+    return np.ascontiguousarray(local), frame, half + CAPSULE_SLACK, cap
 
 
 def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
@@ -157,19 +226,19 @@ def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
     more of their pairs: never fewer)."""
     tree = robot.tree
     link, kind, radius, local, dims, bound, owner, verts = [], [], [], [], [], [], [], []
+    near: list[list[int]] = []
     total = 0
     for i, lk in enumerate(robot.links):
         for shape in lk.shapes:
             pose = np.asarray(shape.pose, dtype=float)
             if shape.kind == "mesh":
-                # Centred on its bounding box, so that the bounding sphere is tight and GJK starts well.
-                hull = np.asarray(shape.vertices, dtype=float)
-                centre = (hull.min(axis=0) + hull.max(axis=0)) / 2.0
-                hull = hull - centre
+                hull, frame, half, cap = bounding_capsule(np.asarray(shape.vertices, dtype=float))
                 pose = pose.copy()
-                pose[:3, 3] = pose[:3, 3] + pose[:3, :3] @ centre
-                k, r, dm = KIND_MESH, 0.0, np.array([total, len(hull), 0.0])
+                pose[:3, 3] = pose[:3, 3] + pose[:3, :3] @ frame[:, 3]
+                pose[:3, :3] = pose[:3, :3] @ frame[:, :3]
+                k, r, dm = KIND_MESH, 0.0, np.array([total, len(hull), half, cap])
                 b = float(np.max(np.linalg.norm(hull, axis=1))) + r
+                near += hull_neighbours(hull, total)
                 verts.append(hull)
                 total += len(hull)
             else:
@@ -197,10 +266,18 @@ def urdf_robot_geometry(robot: Robot) -> RobotGeometry:
     return RobotGeometry(
         dh=np.ascontiguousarray(chain), lower=np.ascontiguousarray(lower), upper=np.ascontiguousarray(upper),
         link=np.array(link, dtype=np.int64), kind=np.array(kind, dtype=np.int64), radius=np.array(radius),
-        local=np.ascontiguousarray(np.array(local).reshape(-1, 3, 4)), dims=np.array(dims).reshape(-1, 3),
+        local=np.ascontiguousarray(np.array(local).reshape(-1, 3, 4)), dims=_dims4(dims),
         bound=np.array(bound), self_pairs=np.array(pairs, dtype=np.int64).reshape(-1, 2), names=tuple(owner),
-        verts=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 3))),
+        verts=np.ascontiguousarray(np.concatenate(verts) if verts else np.zeros((0, 3))), neighbours=_padded(near),
     )
+
+
+def _padded(rows: list[list[int]]) -> np.ndarray:
+    """Integer rows of different lengths as one (len(rows), longest) array, -1 padded."""
+    out = np.full((len(rows), max((len(r) for r in rows), default=0)), -1, dtype=np.int64)
+    for i, row in enumerate(rows):
+        out[i, : len(row)] = row
+    return out
 
 
 def scene_geometry(scene: Scene) -> SceneGeometry:

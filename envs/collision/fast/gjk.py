@@ -27,8 +27,9 @@ GJK_MAX_ITER = 64
 
 
 @njit(cache=True, inline="always")
-def support(kind, C, R, D, i, verts, v0, vn, dx, dy, dz):
-    """The point of core ``i`` farthest along (dx, dy, dz)."""
+def support(kind, C, R, D, i, verts, v0, vn, keep, slot, dx, dy, dz):
+    """The point of core ``i`` farthest along (dx, dy, dz); a robot mesh's climb starts at the vertex
+    row ``keep[slot]`` (the last one found for it, or -1) and leaves its answer there."""
     px, py, pz = C[i, 0], C[i, 1], C[i, 2]
     if kind == SEGMENT:
         h = D[i, 0] if dx * R[i, 0, 2] + dy * R[i, 1, 2] + dz * R[i, 2, 2] >= 0.0 else -D[i, 0]
@@ -60,23 +61,43 @@ def support(kind, C, R, D, i, verts, v0, vn, dx, dy, dz):
                 px, py, pz = verts[v, 0], verts[v, 1], verts[v, 2]
         return px, py, pz
     if kind == MESH:
-        return _mesh_support(C, R, D, i, verts, dx, dy, dz)
+        return _mesh_support(C, R, D, i, verts, keep, slot, dx, dy, dz)
     return px, py, pz  # POINT
 
 
 @njit(cache=True)
-def _mesh_support(C, R, D, i, verts, dx, dy, dz):
+def _mesh_support(C, R, D, i, verts, keep, slot, dx, dy, dz):
     """Support point of a robot mesh hull (``KIND_MESH``): vertices rows D[i, 0] .. D[i, 0] + D[i, 1] - 1
-    of ``verts`` in the shape's frame, posed by R[i] and C[i]."""
+    of ``verts`` in the shape's frame, posed by R[i] and C[i]. With the hull's neighbour rows in
+    ``verts``' columns 3.. (``RobotGeometry.vertex_table``) it climbs from ``keep[slot]`` (or the first
+    vertex) to a neighbour farther along the direction while there is one: on a convex hull a vertex
+    with no farther neighbour is a farthest vertex. Without them it looks at every vertex."""
     lx = dx * R[i, 0, 0] + dy * R[i, 1, 0] + dz * R[i, 2, 0]
     ly = dx * R[i, 0, 1] + dy * R[i, 1, 1] + dz * R[i, 2, 1]
     lz = dx * R[i, 0, 2] + dy * R[i, 1, 2] + dz * R[i, 2, 2]
     start = int(D[i, 0])
-    best, arg = -np.inf, start
-    for v in range(start, start + int(D[i, 1])):
-        value = lx * verts[v, 0] + ly * verts[v, 1] + lz * verts[v, 2]
-        if value > best:
-            best, arg = value, v
+    if verts.shape[1] > 3:
+        arg = keep[slot] if keep[slot] >= 0 else start
+        best = lx * verts[arg, 0] + ly * verts[arg, 1] + lz * verts[arg, 2]
+        while True:
+            step = -1
+            for c in range(3, verts.shape[1]):
+                v = int(verts[arg, c])
+                if v < 0:
+                    break
+                value = lx * verts[v, 0] + ly * verts[v, 1] + lz * verts[v, 2]
+                if value > best:
+                    best, step = value, v
+            if step < 0:
+                break
+            arg = step
+        keep[slot] = arg
+    else:
+        best, arg = -np.inf, start
+        for v in range(start, start + int(D[i, 1])):
+            value = lx * verts[v, 0] + ly * verts[v, 1] + lz * verts[v, 2]
+            if value > best:
+                best, arg = value, v
     x, y, z = verts[arg, 0], verts[arg, 1], verts[arg, 2]
     return (C[i, 0] + R[i, 0, 0] * x + R[i, 0, 1] * y + R[i, 0, 2] * z,
             C[i, 1] + R[i, 1, 0] * x + R[i, 1, 1] * y + R[i, 1, 2] * z,
@@ -192,15 +213,16 @@ def gjk(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, radius, decide, W
 
     With ``decide`` it stops as soon as the comparison with ``radius`` is settled (lower >= radius:
     apart; upper < radius: colliding). upper = 0 means the cores intersect. ``W`` (8, 3) and ``keep``
-    (6,) are scratch."""
+    (8,) are scratch."""
     vx, vy, vz = CA[iA, 0] - CB[iB, 0], CA[iA, 1] - CB[iB, 1], CA[iA, 2] - CB[iB, 2]
     if vx * vx + vy * vy + vz * vz < 1e-24:
         vx, vy, vz = 1.0, 0.0, 0.0
     n = 0
     lower, upper = -np.inf, np.inf
+    keep[6] = keep[7] = -1  # where the mesh hulls' climbs start (``support``)
     for _ in range(GJK_MAX_ITER):
-        ax, ay, az = support(kA, CA, RA, DA, iA, verts, 0, 0, -vx, -vy, -vz)
-        bx, by, bz = support(kB, CB, RB, DB, iB, verts, v0, vn, vx, vy, vz)
+        ax, ay, az = support(kA, CA, RA, DA, iA, verts, 0, 0, keep, 6, -vx, -vy, -vz)
+        bx, by, bz = support(kB, CB, RB, DB, iB, verts, v0, vn, keep, 7, vx, vy, vz)
         wx, wy, wz = ax - bx, ay - by, az - bz
         norm = math.sqrt(vx * vx + vy * vy + vz * vz)
         bound = (vx * wx + vy * wy + vz * wz) / norm

@@ -22,7 +22,7 @@ from numba import njit, prange
 
 from envs.collision.fast.chain import chain_frames
 from envs.collision.fast.geometry import KIND_POINT as POINT
-from envs.collision.fast.gjk import BOX, HULL, SEGMENT, collides, gjk
+from envs.collision.fast.gjk import BOX, HULL, MESH, SEGMENT, collides, gjk
 
 VALID, LIMITS, SCENE, SELF = 0, 1, 2, 3
 
@@ -104,11 +104,19 @@ def point_part_distance(x, y, z, o, skind, sradius, srot, scenter, sdims, slo, s
 def segment_distance(C, R, D, kind, s, t):
     """Exact distance (m) between two point or segment cores ``s`` and ``t`` of the same arrays
     (Ericson 5.1.9, closest points of two segments)."""
-    hs = D[s, 0] if kind[s] == SEGMENT else 0.0
-    ht = D[t, 0] if kind[t] == SEGMENT else 0.0
+    return axes_distance(C, R, s, D[s, 0] if kind[s] == SEGMENT else 0.0, t, D[t, 0] if kind[t] == SEGMENT else 0.0)
+
+
+@njit(cache=True)
+def axes_distance(C, R, s, hs, t, ht):
+    """Exact distance (m) between the segments C[s] +- hs R[s, :, 2] and C[t] +- ht R[t, :, 2]
+    (half-lengths m; 0: a point, whose rotation is not read)."""
     # segment s: C[s] + u * R[s, :, 2], u in [-hs, hs]; segment t likewise with v
-    ux, uy, uz = R[s, 0, 2], R[s, 1, 2], R[s, 2, 2]
-    vx, vy, vz = R[t, 0, 2], R[t, 1, 2], R[t, 2, 2]
+    ux = uy = uz = vx = vy = vz = 0.0
+    if hs > 0.0:
+        ux, uy, uz = R[s, 0, 2], R[s, 1, 2], R[s, 2, 2]
+    if ht > 0.0:
+        vx, vy, vz = R[t, 0, 2], R[t, 1, 2], R[t, 2, 2]
     rx, ry, rz = C[s, 0] - C[t, 0], C[s, 1] - C[t, 1], C[s, 2] - C[t, 2]
     b = ux * vx + uy * vy + uz * vz
     c = ux * rx + uy * ry + uz * rz
@@ -130,16 +138,25 @@ def segment_distance(C, R, D, kind, s, t):
 @njit(cache=True)
 def segment_box_distance(C, R, D, kind, s, BC, BR, BD, o, T):
     """Exact distance (m) from point or segment core ``s`` (arrays C, R, D) to the solid box core ``o``
-    (arrays BC, BR, BD; 0 when they meet). In the box frame the squared distance along the segment,
-    sum_j max(|p_j(t)| - h_j, 0)^2, is a convex piecewise quadratic in t in [0, 1]: it is minimised
-    exactly on each piece between the t where a coordinate crosses a face plane. ``T`` (>= 8,) is
-    scratch."""
-    h = D[s, 0] if kind[s] == SEGMENT else 0.0
+    (arrays BC, BR, BD; 0 when they meet): ``axis_box_distance``."""
+    return axis_box_distance(C, R, D[s, 0] if kind[s] == SEGMENT else 0.0, s, BC, BR, BD, o, T)
+
+
+@njit(cache=True)
+def axis_box_distance(C, R, h, s, BC, BR, BD, o, T):
+    """Exact distance (m) from the segment C[s] +- h R[s, :, 2] (half-length ``h`` m; 0: a point) to
+    the solid box core ``o`` (arrays BC, BR, BD; 0 when they meet). In the box frame the squared
+    distance along the segment, sum_j max(|p_j(t)| - h_j, 0)^2, is a convex piecewise quadratic in t in
+    [0, 1]: it is minimised exactly on each piece between the t where a coordinate crosses a face
+    plane. ``T`` (>= 8,) is scratch."""
     ax = ay = az = dx = dy = dz = 0.0
+    ex = ey = ez = 0.0
+    if h > 0.0:
+        ex, ey, ez = R[s, 0, 2], R[s, 1, 2], R[s, 2, 2]
     for j in range(3):  # segment start and direction in the box frame
-        lj = ((C[s, 0] - h * R[s, 0, 2] - BC[o, 0]) * BR[o, 0, j] + (C[s, 1] - h * R[s, 1, 2] - BC[o, 1]) * BR[o, 1, j]
-              + (C[s, 2] - h * R[s, 2, 2] - BC[o, 2]) * BR[o, 2, j])
-        vj = 2.0 * h * (R[s, 0, 2] * BR[o, 0, j] + R[s, 1, 2] * BR[o, 1, j] + R[s, 2, 2] * BR[o, 2, j])
+        lj = ((C[s, 0] - h * ex - BC[o, 0]) * BR[o, 0, j] + (C[s, 1] - h * ey - BC[o, 1]) * BR[o, 1, j]
+              + (C[s, 2] - h * ez - BC[o, 2]) * BR[o, 2, j])
+        vj = 2.0 * h * (ex * BR[o, 0, j] + ey * BR[o, 1, j] + ez * BR[o, 2, j])
         if j == 0:
             ax, dx = lj, vj
         elif j == 1:
@@ -222,8 +239,9 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
 
     Scene parts: the moving links' bounding box against the part's, then each shape's bounding sphere
     (its box, then the exact sphere-part distance), then the exact distance: closed-form for a capsule
-    or sphere against a box, GJK otherwise. Self pairs: bounding spheres, then closed-form distances
-    for capsule/sphere pairs and a box against a capsule or sphere, GJK otherwise."""
+    or sphere against a box, GJK otherwise (a mesh hull after its bounding capsule against a box).
+    Self pairs: bounding spheres, then closed-form distances for capsule/sphere pairs and a box
+    against a capsule or sphere, GJK otherwise (two mesh hulls after their bounding capsules)."""
     for i in range(q.shape[0]):
         if not (lower[i] <= q[i] <= upper[i]):
             return LIMITS
@@ -245,6 +263,9 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
                 if segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0]) < r:
                     return SCENE
                 continue
+            if kind[s] == MESH and skind[o] == BOX and axis_box_distance(
+                    C, R, dims[s, 2], s, scenter, srot, sdims, o, W[:, 0]) >= dims[s, 3] + r:
+                continue  # the mesh's bounding capsule is clear of the box
             lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
                          True, W, keep)
             if collides(lo, up, r):
@@ -264,6 +285,9 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
             if segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0]) < r:
                 return SELF
             continue
+        if kind[s] == MESH and kind[t] == MESH and axes_distance(
+                C, R, s, dims[s, 2], t, dims[t, 2]) >= dims[s, 3] + dims[t, 3] + r:
+            continue  # their bounding capsules are apart
         lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
         if collides(lo, up, r):
             return SELF
@@ -274,7 +298,7 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
 def scratch(n, shapes):
     """Scratch arrays for ``check``: link frames, shape centres and rotations, simplex, indices, boxes."""
     return (np.empty((n + 1, 3, 4)), np.empty((shapes, 3)), np.empty((shapes, 3, 3)), np.empty((8, 3)),
-            np.empty(6, dtype=np.int64), np.empty((shapes, 6)))
+            np.empty(8, dtype=np.int64), np.empty((shapes, 6)))
 
 
 @njit(cache=True)
@@ -319,7 +343,16 @@ def check_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims,
     so each round is a comb of states spread over the whole edge, each finer than the last. Returns
     (valid, states checked)."""
     L, C, R, W, keep, box = scratch(a.shape[0], link.shape[0])
-    q = np.empty(a.shape[0])
+    return raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
+                        srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box,
+                        np.empty(a.shape[0]))
+
+
+@njit(cache=True)
+def raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                 skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                 L, C, R, W, keep, box, q):
+    """``check_motion`` with the caller's scratch arrays (``scratch``, and ``q`` (n,))."""
     count = 0
     stride = 1
     while stride * 2 < steps:
