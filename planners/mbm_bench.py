@@ -6,12 +6,12 @@ reason when not); RRT-Connect (or another planner) with ``time_limit``; planning
 ``solve``), simplification time (the simplification steps alone, without the dense re-check and the
 interpolation), the whole ``planners.plan`` call's wall-clock time (input checks, planning,
 simplification, the dense re-check: what a user waits for), path length (joint-space Euclidean, rad)
-before and after simplification, the checker's checks while planning, and whether an independent PyBullet ``World`` accepts every segment
-of the returned path at ``RECHECK_RESOLUTION`` (0.2 degrees per joint). Per family and overall:
-solved / valid / total and the statistics (min, 25%, median, mean, 75%, 95%, max) of planning time
-and of the whole call; the medians and means of the rest; the kernel's own time per configuration, from batches of random
-configurations in the problems' scenes (fastest of three runs), against the planning time per check
-(the rest is OMPL and Python).
+before and after simplification, the checker's checks while planning, and whether an independent
+PyBullet ``World`` accepts every segment of the returned path at ``RECHECK_RESOLUTION`` (0.2 degrees
+per joint). Per family and overall: solved / valid / total and the statistics (min, 25%, median,
+mean, 75%, 95%, max) of planning time and of the whole call; the medians and means of the rest; the
+kernel's own time per configuration, from batches of random configurations in the problems' scenes
+(fastest of three runs), against the planning time per check (the rest is OMPL and Python).
 """
 
 from __future__ import annotations

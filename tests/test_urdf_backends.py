@@ -133,6 +133,9 @@ def test_bench_mbm_script_writes_the_table_and_json(tmp_path):
     total = data["summary"]["all"]
     assert total["total"] == 6 and total["valid"] == 6 and total["bullet_accepts"] == total["solved"] >= 5
     assert "solved/valid/total" in run.stdout and "bookshelf_thin" in run.stdout
+    call, planning = total["call_time"], total["planning_time"]  # the whole plan() call beside planning alone
+    assert call["median"] >= planning["median"] > 0 and call["p95"] >= call["median"]
+    assert "VAMP (published" in run.stdout and "planning + simplification median 0.099 ms" in run.stdout
     bad = subprocess.run([sys.executable, "scripts/bench_mbm.py", "--mbm", str(tmp_path / "none")], cwd=ROOT,
                          capture_output=True, text=True)
     assert bad.returncode == 1 and "no such folder" in bad.stderr and "Traceback" not in bad.stderr

@@ -1,8 +1,10 @@
 """MotionBenchMaker's published problems (request/scene YAML pairs, as VAMP ships them) planned one by
 one, reported per family and overall in the columns of VAMP's evaluate_mbm: solved / valid / total,
-planning time (min, 25%, median, mean, 75%, 95%, max), simplification time, path length before and
-after simplification, checks, and how many returned paths an independent PyBullet World accepts at
-0.2 degrees. Problems whose start or goal is invalid in either backend are listed with the reason.
+planning time (min, 25%, median, mean, 75%, 95%, max), simplification time, the whole plan() call's
+median and 95th percentile (what a user waits for) beside VAMP's published planning and
+simplification medians, path length before and after simplification, checks, and how many returned
+paths an independent PyBullet World accepts at 0.2 degrees. Problems whose start or goal is invalid
+in either backend are listed with the reason.
 
     cellplan bench-mbm --mbm published --robot panda --checker fast [--time 1.0]
                                 [--planner RRTConnect] [--param range=1.0] [--min-states 2] [--limit N] [--seed 0]
