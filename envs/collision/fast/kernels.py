@@ -22,7 +22,7 @@ from numba import njit, prange
 
 from envs.collision.fast.chain import chain_frames
 from envs.collision.fast.geometry import KIND_POINT as POINT
-from envs.collision.fast.gjk import BOX, HULL, MESH, SEGMENT, collides, gjk
+from envs.collision.fast.gjk import BOX, CYLINDER, HULL, MESH, SEGMENT, collides, gjk
 
 VALID, LIMITS, SCENE, SELF = 0, 1, 2, 3
 
@@ -210,6 +210,23 @@ def axis_box_distance(C, R, h, s, BC, BR, BD, o, T):
     return math.sqrt(max(best, 0.0))
 
 
+@njit(cache=True, inline="always")
+def capsule_of(kind, radius, dims, s):
+    """(half-length, radius) m of a capsule along robot shape s's z axis through its centre that holds
+    the shape (itself for a capsule or sphere; a cylinder's rim; a mesh hull's ``bounding_capsule``),
+    or (-1, 0) for a box (no such capsule is kept)."""
+    k = kind[s]
+    if k == POINT:
+        return 0.0, radius[s]
+    if k == SEGMENT:
+        return dims[s, 0], radius[s]
+    if k == CYLINDER:
+        return dims[s, 1], dims[s, 0] + radius[s]
+    if k == MESH:
+        return dims[s, 2], dims[s, 3]
+    return -1.0, 0.0
+
+
 @njit(cache=True)
 def shape_boxes(link, bound, C, box):
     """Axis-aligned boxes ``box`` (S, 6: lo, hi) of the shapes' bounding spheres and their union over
@@ -239,9 +256,10 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
 
     Scene parts: the moving links' bounding box against the part's, then each shape's bounding sphere
     (its box, then the exact sphere-part distance), then the exact distance: closed-form for a capsule
-    or sphere against a box, GJK otherwise (a mesh hull after its bounding capsule against a box).
-    Self pairs: bounding spheres, then closed-form distances for capsule/sphere pairs and a box
-    against a capsule or sphere, GJK otherwise (two mesh hulls after their bounding capsules)."""
+    or sphere against a box, GJK otherwise (a cylinder or mesh hull after its bounding capsule
+    against a box, ``capsule_of``). Self pairs: bounding spheres, then closed-form distances for
+    capsule/sphere pairs and a box against a capsule or sphere, GJK otherwise (after the two shapes'
+    bounding capsules)."""
     for i in range(q.shape[0]):
         if not (lower[i] <= q[i] <= upper[i]):
             return LIMITS
@@ -263,9 +281,10 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
                 if segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0]) < r:
                     return SCENE
                 continue
-            if kind[s] == MESH and skind[o] == BOX and axis_box_distance(
-                    C, R, dims[s, 2], s, scenter, srot, sdims, o, W[:, 0]) >= dims[s, 3] + r:
-                continue  # the mesh's bounding capsule is clear of the box
+            if skind[o] == BOX:
+                h, c = capsule_of(kind, radius, dims, s)
+                if h >= 0.0 and axis_box_distance(C, R, h, s, scenter, srot, sdims, o, W[:, 0]) >= c + sradius[o] + margin:
+                    continue  # the shape's bounding capsule is clear of the box
             lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
                          True, W, keep)
             if collides(lo, up, r):
@@ -285,8 +304,9 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
             if segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0]) < r:
                 return SELF
             continue
-        if kind[s] == MESH and kind[t] == MESH and axes_distance(
-                C, R, s, dims[s, 2], t, dims[t, 2]) >= dims[s, 3] + dims[t, 3] + r:
+        hs, cs = capsule_of(kind, radius, dims, s)
+        ht, ct = capsule_of(kind, radius, dims, t)
+        if hs >= 0.0 and ht >= 0.0 and axes_distance(C, R, s, hs, t, ht) >= cs + ct + margin:
             continue  # their bounding capsules are apart
         lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
         if collides(lo, up, r):

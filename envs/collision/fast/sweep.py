@@ -20,9 +20,10 @@ import math
 import numpy as np
 from numba import njit
 
-from envs.collision.fast.gjk import BOX, MESH, SEGMENT, collides, gjk
-from envs.collision.fast.kernels import (axes_distance, axis_box_distance, link_frames, point_part_distance, pose_shapes,
-                                         raked_motion, scratch, segment_box_distance, segment_distance, shape_boxes)
+from envs.collision.fast.gjk import BOX, SEGMENT, collides, gjk
+from envs.collision.fast.kernels import (axes_distance, axis_box_distance, capsule_of, link_frames, point_part_distance,
+                                         pose_shapes, raked_motion, scratch, segment_box_distance, segment_distance,
+                                         shape_boxes)
 
 
 #: Clearance (m) kept beyond ``margin`` before any state is skipped: covers the round-off of the states
@@ -106,10 +107,12 @@ def free_steps(q, cap, rate, prate, dh, lower, upper, link, kind, radius, local,
                 dist = segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0])
                 if dist < r + margin:
                     return -1.0
-            elif kind[s] == MESH and skind[o] == BOX and axis_box_distance(
-                    C, R, dims[s, 2], s, scenter, srot, sdims, o, W[:, 0]) - dims[s, 3] - r - margin >= need:
-                continue  # the mesh's bounding capsule is clear of the box by the reach asked
             else:
+                if skind[o] == BOX:
+                    h, c = capsule_of(kind, radius, dims, s)
+                    if h >= 0.0 and axis_box_distance(
+                            C, R, h, s, scenter, srot, sdims, o, W[:, 0]) - c - sradius[o] - margin >= need:
+                        continue  # the shape's bounding capsule is clear of the box by the reach asked
                 lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o],
                              r + margin + need, True, W, keep)
                 if lo >= r + margin + need:
@@ -138,10 +141,11 @@ def free_steps(q, cap, rate, prate, dh, lower, upper, link, kind, radius, local,
             dist = segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0])
             if dist < r + margin:
                 return -1.0
-        elif kind[s] == MESH and kind[t] == MESH and axes_distance(
-                C, R, s, dims[s, 2], t, dims[t, 2]) - dims[s, 3] - dims[t, 3] - r - margin >= need:
-            continue  # their bounding capsules are apart by the reach asked
         else:
+            hs, cs = capsule_of(kind, radius, dims, s)
+            ht, ct = capsule_of(kind, radius, dims, t)
+            if hs >= 0.0 and ht >= 0.0 and axes_distance(C, R, s, hs, t, ht) - cs - ct - margin >= need:
+                continue  # their bounding capsules are apart by the reach asked
             lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r + margin + need, True, W, keep)
             if lo >= r + margin + need:
                 continue
