@@ -72,9 +72,11 @@ class FastChecker:
     ``robot``: a ``Robot`` or a robot name/path; ``scene``: a ``Scene``, a scene name/path, or None for
     an empty cell; ``margin`` (m) as in ``World``; ``threads``: numba threads for large batches
     (default 1, see ``is_valid_batch``). ``checks`` counts configurations checked (single
-    calls, batch rows, and the states ``motion_valid`` looked at). ``abilities`` declares whole-edge
+    calls, batch rows, and the states ``motion_valid`` and ``motions_valid`` looked at, not those
+    ``motions_valid`` proved valid without checking). ``abilities`` declares whole-edge
     checks (``edge_valid``: ``planners.ompl_setup`` then checks each OMPL edge in one call) and compiled
-    batches (planners re-check whole paths as one batch), and no second backend: its own dense re-check
+    batches (planners re-check whole paths as one batch), the thesis' smoothBSpline in one compiled call
+    (``smooth_bspline``), and no second backend: its own dense re-check
     verifies its paths (PyBullet's stays available, ``plan(..., verifier="bullet")``). Holds no
     external resources; ``close()`` and the context manager exist for the protocol.
     """
