@@ -83,6 +83,21 @@ def random_predictor(action_space, seed: int = 0) -> Callable[[Any], np.ndarray]
     return lambda obs: action_space.sample()
 
 
+def straight_line_predictor(env) -> Callable[[Any], np.ndarray]:
+    """``predict(obs)`` of the controller that moves the flange straight at the goal, ignoring obstacles:
+    ``clip((desired - achieved) / cartesian_step, -1, 1)`` (an env with position goals and the Cartesian
+    action; the baseline that shows what a learned policy adds by going around)."""
+    actions = env.unwrapped.actions
+    if getattr(actions, "dim", None) != 3 or not hasattr(actions, "step"):
+        raise ValueError("the straight-line baseline needs the Cartesian action (action='cartesian')")
+    step = float(actions.step)
+    return lambda obs: np.clip((obs["desired_goal"].astype(np.float64) - obs["achieved_goal"]) / step, -1.0, 1.0)
+
+
+#: The baselines ``evaluate-policy --baseline`` runs: name -> predictor factory of an env.
+BASELINES = {"random": lambda env: random_predictor(env.action_space), "straight": straight_line_predictor}
+
+
 def write_rows(path: Path, rows: list[dict]) -> None:
     """Write ``evaluations.csv`` (every row so far, atomically: an interrupted run leaves a whole file)."""
     buffer = io.StringIO()

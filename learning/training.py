@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from cellio import atomic_path, atomic_write_text
-from learning.evaluation import EVAL_SEED, evaluate, make_evaluation_callback, model_predictor
+from learning.evaluation import BASELINES, EVAL_SEED, evaluate, make_evaluation_callback, model_predictor
 from learning.normalization import ObservationNormalizer, identity
 
 CONFIG_SCHEMA = 2
@@ -424,3 +424,18 @@ def evaluate_folder(folder: str | os.PathLike, episodes: int, seed: int = EVAL_S
     finally:
         env.close()
     return {**result.as_dict(), "env_id": env_id, "env_kwargs": kwargs, "seed": seed, "model": str(folder)}
+
+
+def evaluate_baseline(name: str, env_id: str, episodes: int, seed: int = EVAL_SEED, env_kwargs: dict | None = None) -> dict:
+    """Evaluate a baseline controller (``learning.evaluation.BASELINES``: "random", "straight") on
+    ``env_id`` with its registered arguments and ``env_kwargs`` on top, as ``evaluate_folder`` does a
+    model: the same episodes for the same seed."""
+    if name not in BASELINES:
+        raise TrainingError(f"unknown baseline {name!r}; baselines: {', '.join(BASELINES)}")
+    kwargs, steps = resolve_env(env_id, env_kwargs or {})
+    env = make_env(env_id, kwargs, steps)
+    try:
+        result = evaluate(BASELINES[name](env), env, episodes, seed)
+    finally:
+        env.close()
+    return {**result.as_dict(), "env_id": env_id, "env_kwargs": kwargs, "seed": seed, "model": f"baseline:{name}"}

@@ -112,20 +112,20 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def _preset_names() -> list[str]:
-    from envs.gym.registration import CURRICULUM
+    from envs.gym.registration import PRESETS
 
-    return list(CURRICULUM)
+    return list(PRESETS)
 
 
 def settings_from(args: argparse.Namespace):
-    from envs.gym.registration import CURRICULUM
+    from envs.gym.registration import PRESETS
     from learning.training import TrainSettings
 
     env_id = args.env_id
     if args.preset is not None:
-        if args.preset not in CURRICULUM:
-            fail(f"unknown preset {args.preset!r}; presets: {', '.join(CURRICULUM)}")
-        env_id = CURRICULUM[args.preset][0]
+        if args.preset not in PRESETS:
+            fail(f"unknown preset {args.preset!r}; presets: {', '.join(PRESETS)}")
+        env_id = PRESETS[args.preset][0]
     kwargs = dict(args.env_kw)
     for name in ("scene", "family", "goal", "reward"):
         if getattr(args, name) is not None:

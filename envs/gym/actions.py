@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from envs.robot import Robot
+from envs.robot import Robot, kernels
 from envs.robot.flange import cartesian_step
 
 ACTIONS = ("joint", "cartesian")
@@ -30,14 +30,31 @@ class CartesianAction:
     ``dq = J^T (J J^T + damping^2 I)^-1 dx`` with J the flange's (3, n) position Jacobian, re-linearised
     ``iterations`` times at the new configuration (two make a 5 cm step exact to well under a
     millimetre away from singularities), then scaled down as a whole, if need be, so that no joint moves
-    more than its ``max_step`` (rad). Joints that do not move the flange (the last one) stay put."""
+    more than its ``max_step`` (rad). Joints that do not move the flange (the last one) stay put.
+
+    ``lock_limits`` (v2; DH robots): a joint the step would take past its limit is set to the limit
+    and locked, and the displacement is solved again with the other joints
+    (``kernels.cartesian_target_locked``), instead of the env clipping that joint afterwards and the
+    flange falling short of the command."""
 
     dim = 3
 
-    def __init__(self, robot: Robot, step: float, max_step: np.ndarray, damping: float = 0.02, iterations: int = 2):
+    def __init__(self, robot: Robot, step: float, max_step: np.ndarray, damping: float = 0.02, iterations: int = 2,
+                 lock_limits: bool = False):
         self.robot, self.step, self.max_step = robot, float(step), np.ascontiguousarray(max_step, dtype=float)
         self.damping, self.iterations = float(damping), int(iterations)
-        self._step = cartesian_step(robot)  # the DH kernel, or the joint chain's for a URDF robot
+        self.lock_limits = bool(lock_limits)
+        if self.lock_limits and robot.tree is not None:
+            raise ValueError(f"lock_limits=True runs on DH kernels; robot {robot.name!r} comes from a URDF "
+                             "(use lock_limits=False with limits='clip')")
+        if self.lock_limits:
+            dh, n = robot.dh_table, robot.dof
+            lower, upper = robot.lower.astype(float), robot.upper.astype(float)
+            frames, jac = np.empty((n + 1, 4, 4)), np.empty((6, n))
+            self._step = lambda q, dx, max_step, damping, iterations, out: kernels.cartesian_target_locked(
+                q, dx, dh, lower, upper, max_step, damping, iterations, out, frames, jac)
+        else:
+            self._step = cartesian_step(robot)  # the DH kernel, or the joint chain's for a URDF robot
 
     def target(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The configuration (rad) that moves the flange by ``a * step`` from ``q``, as far as

@@ -111,6 +111,7 @@ class ArmEnv(gym.Env):
         self._prev_action = np.zeros(actions.dim, dtype=np.float32)
         self._achieved = task.achieved_goal(self._q)
         self._d = 0.0
+        self._refused = False  # whether the last step was refused (observed with encoder.observe_refused)
         self._episode_refused = self._episode_clipped = 0
         self._renderer = None
 
@@ -154,6 +155,7 @@ class ArmEnv(gym.Env):
         start = problem.start
         self._q, self._qd, self._goal_q = start, np.zeros_like(start), problem.goal
         self._prev_action = np.zeros(self.actions.dim, dtype=np.float32)
+        self._refused = False
         self._episode_refused = self._episode_clipped = 0
         self._desired = task.desired_goal(problem.goal)
         self._achieved = task.achieved_goal(start)
@@ -214,6 +216,7 @@ class ArmEnv(gym.Env):
             self._achieved = task.achieved_goal(self._q)
             self._d = float(task.distance(self._achieved[None], self._desired[None])[0])
         self._prev_action = a.astype(np.float32)
+        self._refused = refused
         d = self._d
         success = d < task.goal_tolerance
         terms = task.reward_terms(d_prev, d, refused)
@@ -278,7 +281,8 @@ class ArmEnv(gym.Env):
         return True
 
     def _observation(self):
-        return self.encoder.observation(self._q, self._qd, self._prev_action, self._achieved, self._desired)
+        return self.encoder.observation(self._q, self._qd, self._prev_action, self._achieved, self._desired,
+                                        self._refused)
 
 
 class ArmGoalEnv(ArmEnv):

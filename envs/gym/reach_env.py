@@ -41,8 +41,10 @@ def reach_parts(
     keep_out=None,
     action: str = "joint",
     cartesian_step: float = 0.05,
+    lock_limits: bool = False,
     max_step: float | None = None,
     n_obstacles: int = 8,
+    observe_refused: bool = False,
     dt: float = 0.05,
     dynamic: bool = False,
     limits: str = "refuse",
@@ -73,8 +75,12 @@ def reach_parts(
             "reward='sparse' with on_collision='terminate' rewards crashing (an episode cut short collects "
             "fewer -1 rewards); use the dense reward or on_collision='refuse'"
         )
-    actions = _actions(robot, action, dt, max_step, cartesian_step)
-    encoder = ObservationEncoder(robot, n_obstacles, dynamic, flat, task.goal_dim, task.goal_bound, actions.dim)
+    if lock_limits and action != "cartesian":
+        raise ValueError("lock_limits=True shapes the Cartesian action (action='cartesian'); a joint action "
+                         "keeps a joint at its limit with limits='clip'")
+    actions = _actions(robot, action, dt, max_step, cartesian_step, lock_limits)
+    encoder = ObservationEncoder(robot, n_obstacles, dynamic, flat, task.goal_dim, task.goal_bound, actions.dim,
+                                 observe_refused=bool(observe_refused))
     cells = scene_source(scene, family, robot.keep_out_boxes() if keep_out is None else keep_out)
     checker = make_checker(robot, cells.first, backend=backend, margin=margin)
     return {
@@ -85,7 +91,8 @@ def reach_parts(
     }
 
 
-def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: float) -> JointAction | CartesianAction:
+def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: float,
+             lock_limits: bool = False) -> JointAction | CartesianAction:
     """The action mapping; its per-joint step bound ``max_step`` (rad) defaults to
     ``robot.max_velocity * dt``, a number gives the same bound for every joint."""
     if max_step is None:
@@ -95,7 +102,7 @@ def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: flo
         bound = np.full(robot.dof, float(max_step))
     if action == "cartesian":
         number("cartesian_step", cartesian_step, lo=0.0, lo_open=True)
-        return CartesianAction(robot, cartesian_step, bound)
+        return CartesianAction(robot, cartesian_step, bound, lock_limits=bool(lock_limits))
     return JointAction(robot, bound)
 
 

@@ -45,12 +45,35 @@ CURRICULUM: dict[str, tuple[str, dict, int]] = {
               100),
 }
 
+#: v2, reach from anywhere: v1's task from a random valid start (``start="random"``) to goals anywhere
+#: the arm reaches (the flange position of a random valid configuration, ``goal_radius=None``), with the
+#: Cartesian action locking a joint at its limit and solving the step with the others
+#: (``lock_limits=True``: a clipped step stalls the flange from random starts near the limits).
+#: The observation ends with the previous step's refused flag (``observe_refused=True``): a refused step
+#: leaves the rest of it unchanged, and a deterministic policy would repeat the refused action forever.
+V2 = {**V1, "start": "random", "goal_radius": None, "lock_limits": True, "observe_refused": True, "max_tries": 1000}
+
+#: The from-anywhere presets: preset name -> (id, kwargs over V2, episode steps).
+ANYWHERE: dict[str, tuple[str, dict, int]] = {
+    "anywhere": ("cellplan/IRB140ReachAnywhere-v2", {"scene": "benchmark"}, 100),
+    "anywhere-shelf": ("cellplan/IRB140ReachAnywhereShelf-v2", {"scene": "random", "family": "shelf"}, 100),
+}
+
+#: Every preset of ``train_policy --preset``: the v1 curriculum, then the v2 from-anywhere tasks;
+#: preset name -> (id, complete kwargs, episode steps).
+PRESETS: dict[str, tuple[str, dict, int]] = {
+    **{name: (env_id, {**V1, **kw}, steps) for name, (env_id, kw, steps) in CURRICULUM.items()},
+    **{name: (env_id, {**V2, **kw}, steps) for name, (env_id, kw, steps) in ANYWHERE.items()},
+}
+
 #: Registered ids: (entry point, keyword arguments, episode steps).
 ENV_IDS: dict[str, tuple[str, dict, int]] = {
     "cellplan/IRB140Reach-v0": ("envs.gym.reach_env:ArmReachEnv", _V0, MAX_EPISODE_STEPS),
     "cellplan/IRB140ReachFlat-v0": ("envs.gym.reach_env:ArmReachFlatEnv", _V0, MAX_EPISODE_STEPS),
     "cellplan/IRB140ReachFlat-v1": ("envs.gym.reach_env:ArmReachFlatEnv", V1, 50),
-    **{env_id: ("envs.gym.reach_env:ArmReachEnv", {**V1, **kw}, steps) for env_id, kw, steps in CURRICULUM.values()},
+    **{env_id: ("envs.gym.reach_env:ArmReachEnv", kw, steps) for env_id, kw, steps in PRESETS.values()},
+    **{env_id.replace("-v2", "Flat-v2"): ("envs.gym.reach_env:ArmReachFlatEnv", {**V2, **kw}, steps)
+       for env_id, kw, steps in ANYWHERE.values()},
 }
 
 #: The batched env (``envs.gym.vector_env``) behind ``gym.make_vec(id, num_envs=N,

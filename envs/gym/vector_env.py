@@ -99,6 +99,7 @@ class ArmReachVectorEnv(VectorEnv):
         self._achieved = np.zeros((N, g), np.float32)
         self._desired = np.zeros((N, g), np.float32)
         self._prev_action = np.zeros((N, self.actions.dim), np.float32)
+        self._refused = np.zeros(N, bool)  # the last step's, observed with encoder.observe_refused
         self._distance = np.zeros(N)
         self._elapsed = np.zeros(N, np.int64)
         self._needs_reset = np.zeros(N, bool)
@@ -166,6 +167,7 @@ class ArmReachVectorEnv(VectorEnv):
                 self._distance[moved] = self.task.distance(self._achieved[moved], self._desired[moved])
             d = self._distance[idx]
             self._prev_action[idx] = a[idx].astype(np.float32)
+            self._refused[idx] = refused[idx]
             rewards[idx] = self.task.reward(d_prev, d, refused[idx])
             success = d < self.task.goal_tolerance
             term = (success & self.terminate_on_success) | (refused[idx] & (self.on_collision == "terminate"))
@@ -214,6 +216,7 @@ class ArmReachVectorEnv(VectorEnv):
         checks[rows[: spent % max(1, len(rows))]] += 1
         self._distance[rows] = self.task.distance(self._achieved[rows], self._desired[rows])
         self._prev_action[rows] = 0.0
+        self._refused[rows] = False
         self._elapsed[rows] = 0
         return checks
 
@@ -222,8 +225,12 @@ class ArmReachVectorEnv(VectorEnv):
         if not self._cartesian:
             return q + a * self.actions.max_step
         out = np.empty_like(q)
-        kernels.cartesian_targets(q, a * self.actions.step, self._dh, self.actions.max_step, self.actions.damping,
-                                  self.actions.iterations, out)
+        act = self.actions
+        if act.lock_limits:
+            kernels.cartesian_targets_locked(q, a * act.step, self._dh, self._lower, self._upper, act.max_step,
+                                             act.damping, act.iterations, out)
+        else:
+            kernels.cartesian_targets(q, a * act.step, self._dh, act.max_step, act.damping, act.iterations, out)
         return out
 
     def _goals(self, q: np.ndarray) -> np.ndarray:
@@ -249,7 +256,9 @@ class ArmReachVectorEnv(VectorEnv):
         obs = np.empty((self.num_envs, enc.obs_dim), np.float32)
         obs[:, :n] = np.minimum(np.maximum((self.configurations - self._mid) / self._half, -1.0), 1.0)
         obs[:, n:m] = self._prev_action
-        obs[:, m:] = self._obstacles[None]
+        obs[:, m:m + self._obstacles.size] = self._obstacles[None]
+        if enc.observe_refused:
+            obs[:, -1] = self._refused
         if self.flat:
             return np.concatenate([obs, self._achieved, self._desired], axis=1)
         return {"observation": obs, "achieved_goal": self._achieved.copy(), "desired_goal": self._desired.copy()}

@@ -104,6 +104,20 @@ def cartesian_target(q, dx, dh, max_step, damping, iterations, out, F, J):
     Jacobian, re-linearised ``iterations`` times at the new configuration, then the step scaled down as
     a whole so that no joint moves more than ``max_step`` ((n,) rad). ``F`` ((n+1, 4, 4)) and ``J``
     ((6, n)) are scratch."""
+    _dls(q, dx, dh, max_step, max_step, False, max_step, damping, iterations, out, F, J)
+
+
+@njit(cache=True)
+def cartesian_target_locked(q, dx, dh, lower, upper, max_step, damping, iterations, out, F, J):
+    """``cartesian_target`` within the joint limits ``lower`` / ``upper`` ((n,) rad; ``q`` inside them):
+    a joint that the step would take past a limit is set to that limit and locked there, and the rest of
+    the displacement is solved again with the other joints (one extra linearisation per joint locked), so
+    that the flange keeps moving as asked where a clipped step would stall it."""
+    _dls(q, dx, dh, lower, upper, True, max_step, damping, iterations, out, F, J)
+
+
+@njit(cache=True)
+def _dls(q, dx, dh, lower, upper, lock, max_step, damping, iterations, out, F, J):
     n = q.shape[0]
     chain(q, dh, F)
     gx, gy, gz = F[n, 0, 3] + dx[0], F[n, 1, 3] + dx[1], F[n, 2, 3] + dx[2]
@@ -112,11 +126,17 @@ def cartesian_target(q, dx, dh, max_step, damping, iterations, out, F, J):
     A = np.empty((3, 3))
     e = np.empty(3)
     y = np.empty(3)
+    active = np.ones(n, np.bool_)
     d2 = damping * damping
-    for it in range(iterations):
-        if it > 0:  # the first linearisation is at q, whose frames F already holds
+    it, linearised = 0, True  # the first linearisation is at q, whose frames F already holds
+    while it < iterations:
+        if not linearised:
             chain(out, dh, F)
+        linearised = False
         jacobian_from(F, J)
+        for k in range(n):
+            if not active[k]:
+                J[0, k], J[1, k], J[2, k] = 0.0, 0.0, 0.0
         e[0], e[1], e[2] = gx - F[n, 0, 3], gy - F[n, 1, 3], gz - F[n, 2, 3]
         for r in range(3):
             for c in range(3):
@@ -127,6 +147,15 @@ def cartesian_target(q, dx, dh, max_step, damping, iterations, out, F, J):
         _solve3(A, e, y)
         for k in range(n):
             out[k] += J[0, k] * y[0] + J[1, k] * y[1] + J[2, k] * y[2]
+        locked = False
+        if lock:
+            for k in range(n):
+                if active[k] and (out[k] < lower[k] or out[k] > upper[k]):
+                    out[k] = lower[k] if out[k] < lower[k] else upper[k]
+                    active[k] = False
+                    locked = True
+        if not locked:  # a newly locked joint buys one more linearisation
+            it += 1
     over = 0.0
     for k in range(n):
         over = max(over, abs(out[k] - q[k]) / max_step[k])
@@ -142,7 +171,17 @@ def cartesian_targets(Q, DX, dh, max_step, damping, iterations, out):
     F = np.empty((n + 1, 4, 4))
     J = np.empty((6, n))
     for k in range(Q.shape[0]):
-        cartesian_target(Q[k], DX[k], dh, max_step, damping, iterations, out[k], F, J)
+        _dls(Q[k], DX[k], dh, max_step, max_step, False, max_step, damping, iterations, out[k], F, J)
+
+
+@njit(cache=True)
+def cartesian_targets_locked(Q, DX, dh, lower, upper, max_step, damping, iterations, out):
+    """``cartesian_target_locked`` of every row: ``Q`` (m, n) rad, ``DX`` (m, 3) m, into ``out`` (m, n)."""
+    n = Q.shape[1]
+    F = np.empty((n + 1, 4, 4))
+    J = np.empty((6, n))
+    for k in range(Q.shape[0]):
+        _dls(Q[k], DX[k], dh, lower, upper, True, max_step, damping, iterations, out[k], F, J)
 
 
 @njit(cache=True)
