@@ -125,8 +125,8 @@ def _v0_asked_for():
 def default_hyperparameters(settings: TrainSettings) -> dict:
     """The algorithm's settings: for SAC/TQC those RL Zoo uses on the field's reach tasks (learning
     rate 1e-3, batch 256, gamma 0.95, tau 0.05, a 64x64 net; see the README for why)."""
-    if settings.algo == "ppo" and settings.vec == "batched":
-        # hundreds of envs: short rollouts each, 8 minibatches per epoch (not thousands of 64-sample ones)
+    if settings.algo == "ppo" and (settings.vec == "batched" or settings.n_envs >= 16):
+        # many envs: short rollouts each, 8 minibatches per epoch (not thousands of 64-sample ones)
         n_steps = max(16, min(128, settings.steps // settings.n_envs))
         out = {"n_steps": n_steps, "batch_size": max(64, n_steps * settings.n_envs // 8), "net_arch": [256, 256]}
     elif settings.algo == "ppo":
@@ -158,6 +158,8 @@ def build_model(settings: TrainSettings, venv, hyper: dict, reward: str, max_epi
     """The SB3 model of ``settings`` on ``venv`` (HER with ``copy_info_dict`` for the dense reward)."""
     hyper = dict(hyper)
     policy_kwargs = {"net_arch": hyper.pop("net_arch")}
+    if "log_std_init" in hyper:  # the Gaussian policy's initial log standard deviation (SAC/TQC/PPO)
+        policy_kwargs["log_std_init"] = hyper.pop("log_std_init")
     cls = algorithm_class(settings.algo)
     if settings.algo == "ppo":
         return cls("MlpPolicy", venv, policy_kwargs=policy_kwargs, seed=settings.seed, verbose=0, **hyper)

@@ -53,7 +53,8 @@ def _single_rollout(env_id: str, seeds, actions, steps: int, kw: dict):
     ("cellplan/IRB140ReachObstacles-v1", {"reward": "dense"}),
     ("cellplan/IRB140Reach-v0", {}),
     ("cellplan/IRB140ReachAnywhere-v2", {"reward": "dense"}),
-], ids=["v1", "obstacles-dense", "v0-joint", "v2-anywhere"])
+    ("cellplan/IRB140ReachAnywhere-v2", {"reward": "dense", "residual": True}),
+], ids=["v1", "obstacles-dense", "v0-joint", "v2-anywhere", "v2-residual"])
 def test_the_batched_env_gives_the_same_transitions_as_n_single_envs(env_id, kw):
     n, steps, max_steps = 6, 30, 9
     vec = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=max_steps, **kw)

@@ -124,3 +124,30 @@ def test_the_observation_ends_with_the_previous_steps_refused_flag():
         assert seen == {True, False}  # both kinds of step happened
     finally:
         env.close()
+
+
+def test_the_residual_action_corrects_the_straight_line_command():
+    from learning.evaluation import straight_line_predictor
+
+    plain = gym.make(V2_ID, backend="fast")
+    residual = gym.make(V2_ID, backend="fast", residual=True)
+    try:
+        straight = straight_line_predictor(plain)
+        for seed in (0, 1, 2):
+            obs, _ = plain.reset(seed=seed)
+            r_obs, _ = residual.reset(seed=seed)
+            for _ in range(40):  # a = 0 heads straight at the goal: the straight-line controller's steps
+                obs, _, done, cut, info = plain.step(straight(obs))
+                r_obs, _, r_done, r_cut, r_info = residual.step(np.zeros(3, np.float32))
+                np.testing.assert_array_equal(obs["achieved_goal"], r_obs["achieved_goal"])
+                assert info["refused"] == r_info["refused"] and done == r_done
+                if done or cut:
+                    break
+        # a = -toward / 2 cancels it: the arm stays where it is
+        r_obs, _ = residual.reset(seed=5)
+        toward = np.clip((r_obs["desired_goal"] - r_obs["achieved_goal"]) / 0.05, -1, 1)
+        after, *_ = residual.step(-toward / 2)
+        np.testing.assert_allclose(after["achieved_goal"], r_obs["achieved_goal"], atol=1e-6)
+    finally:
+        plain.close()
+        residual.close()

@@ -81,7 +81,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--her", action="store_true", help="HER replay buffer (SAC, TQC) on a Dict env")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--env-id", help="a registered id, e.g. cellplan/IRB140Reach-v1")
-    which.add_argument("--preset", help="a curriculum preset: " + ", ".join(_preset_names()))
+    which.add_argument("--preset", help="a preset (its Flat twin with --algo ppo): " + ", ".join(_preset_names()))
     parser.add_argument("--env-kw", type=env_kw, action="append", default=[], metavar="KEY=VALUE",
                         help="an env constructor argument (repeat); e.g. --env-kw goal_radius=0.3")
     parser.add_argument("--scene", help="shorthand for --env-kw scene=...: 'random', a scene name or file")
@@ -126,6 +126,8 @@ def settings_from(args: argparse.Namespace):
         if args.preset not in PRESETS:
             fail(f"unknown preset {args.preset!r}; presets: {', '.join(PRESETS)}")
         env_id = PRESETS[args.preset][0]
+        if args.algo == "ppo":  # PPO has no HER: the preset's flat twin (one Box), where there is one
+            env_id = _flat_twin(env_id)
     kwargs = dict(args.env_kw)
     for name in ("scene", "family", "goal", "reward"):
         if getattr(args, name) is not None:
@@ -138,6 +140,16 @@ def settings_from(args: argparse.Namespace):
         eval_every=args.eval_every or max(1000, steps // 10), eval_episodes=args.eval_episodes,
         curriculum=tuple(args.curriculum), curriculum_threshold=args.curriculum_threshold,
     )
+
+
+def _flat_twin(env_id: str) -> str:
+    """The Flat id of a Dict id ("cellplan/IRB140ReachAnywhere-v2" -> "cellplan/IRB140ReachAnywhereFlat-v2")
+    when it is registered; else the id itself (its Dict observations are then refused with one sentence)."""
+    from envs.gym.registration import ENV_IDS
+
+    name, _, version = env_id.rpartition("-")
+    flat = f"{name}Flat-{version}"
+    return flat if flat in ENV_IDS else env_id
 
 
 def main(argv=None) -> int:

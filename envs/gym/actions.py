@@ -35,12 +35,21 @@ class CartesianAction:
     ``lock_limits`` (v2; DH robots): a joint the step would take past its limit is set to the limit
     and locked, and the displacement is solved again with the other joints
     (``kernels.cartesian_target_locked``), instead of the env clipping that joint afterwards and the
-    flange falling short of the command."""
+    flange falling short of the command.
+
+    ``residual`` (goal envs with position goals): the action corrects the straight-line command
+    instead of being the command: the flange moves by ``clip(toward + 2 a, -1, 1) * step`` with
+    ``toward = clip((desired - achieved) / step, -1, 1)`` (``command``), so that ``a = 0`` heads
+    straight at the goal and any displacement of up to ``step`` per axis stays within reach of ``a``
+    (residual policy learning, Johannink et al. 2019; Silver et al. 2018)."""
 
     dim = 3
+    #: How far the residual action reaches, in units of the straight-line command.
+    RESIDUAL_GAIN = 2.0
 
     def __init__(self, robot: Robot, step: float, max_step: np.ndarray, damping: float = 0.02, iterations: int = 2,
-                 lock_limits: bool = False):
+                 lock_limits: bool = False, residual: bool = False):
+        self.residual = bool(residual)
         self.robot, self.step, self.max_step = robot, float(step), np.ascontiguousarray(max_step, dtype=float)
         self.damping, self.iterations = float(damping), int(iterations)
         self.lock_limits = bool(lock_limits)
@@ -55,6 +64,15 @@ class CartesianAction:
                 q, dx, dh, lower, upper, max_step, damping, iterations, out, frames, jac)
         else:
             self._step = cartesian_step(robot)  # the DH kernel, or the joint chain's for a URDF robot
+
+    def command(self, a: np.ndarray, achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
+        """The displacement command in [-1, 1] (units of ``step``) of actions ``a`` ((3,) or (m, 3)) at
+        flange positions ``achieved`` toward ``desired`` (m, same shapes): ``a`` itself, or with
+        ``residual`` the straight-line command corrected by ``RESIDUAL_GAIN * a``."""
+        if not self.residual:
+            return a
+        toward = np.clip((np.asarray(desired, np.float64) - achieved) / self.step, -1.0, 1.0)
+        return np.clip(toward + self.RESIDUAL_GAIN * a, -1.0, 1.0)
 
     def target(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
         """The configuration (rad) that moves the flange by ``a * step`` from ``q``, as far as

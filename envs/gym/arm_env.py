@@ -191,7 +191,10 @@ class ArmEnv(gym.Env):
         a = self._checked_action(action)
         world, task = self.world, self.task
         checks0 = world.checks
-        target = self.actions.target(self._q, a)
+        if getattr(self.actions, "residual", False):  # a correction of the straight-line command
+            target = self.actions.target(self._q, self.actions.command(a, self._achieved, self._desired))
+        else:
+            target = self.actions.target(self._q, a)
         clipped = 0
         if self.limits == "clip":
             outside = (target < self._lower) | (target > self._upper)

@@ -42,6 +42,7 @@ def reach_parts(
     action: str = "joint",
     cartesian_step: float = 0.05,
     lock_limits: bool = False,
+    residual: bool = False,
     max_step: float | None = None,
     n_obstacles: int = 8,
     observe_refused: bool = False,
@@ -78,7 +79,9 @@ def reach_parts(
     if lock_limits and action != "cartesian":
         raise ValueError("lock_limits=True shapes the Cartesian action (action='cartesian'); a joint action "
                          "keeps a joint at its limit with limits='clip'")
-    actions = _actions(robot, action, dt, max_step, cartesian_step, lock_limits)
+    if residual and action != "cartesian":
+        raise ValueError("residual=True corrects the straight-line flange command: it needs action='cartesian'")
+    actions = _actions(robot, action, dt, max_step, cartesian_step, lock_limits, residual)
     encoder = ObservationEncoder(robot, n_obstacles, dynamic, flat, task.goal_dim, task.goal_bound, actions.dim,
                                  observe_refused=bool(observe_refused))
     cells = scene_source(scene, family, robot.keep_out_boxes() if keep_out is None else keep_out)
@@ -92,7 +95,7 @@ def reach_parts(
 
 
 def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: float,
-             lock_limits: bool = False) -> JointAction | CartesianAction:
+             lock_limits: bool = False, residual: bool = False) -> JointAction | CartesianAction:
     """The action mapping; its per-joint step bound ``max_step`` (rad) defaults to
     ``robot.max_velocity * dt``, a number gives the same bound for every joint."""
     if max_step is None:
@@ -102,7 +105,7 @@ def _actions(robot: Robot, action: str, dt: float, max_step, cartesian_step: flo
         bound = np.full(robot.dof, float(max_step))
     if action == "cartesian":
         number("cartesian_step", cartesian_step, lo=0.0, lo_open=True)
-        return CartesianAction(robot, cartesian_step, bound, lock_limits=bool(lock_limits))
+        return CartesianAction(robot, cartesian_step, bound, lock_limits=bool(lock_limits), residual=bool(residual))
     return JointAction(robot, bound)
 
 
@@ -137,6 +140,8 @@ class ArmReachEnv(ArmGoalEnv):
     leave the joint limits or end in collision is *refused*: the arm stays where it was (in dynamic
     mode at rest) and the step is penalised, or the episode ends (``on_collision="terminate"``).
 
+    ``lock_limits=True`` (v2, with the Cartesian action): a joint the step would take past its limit is
+    locked there and the rest of the displacement solved with the other joints.
     ``limits="clip"`` (v1): a joint whose target lies beyond its limit is set to the limit instead
     (``info["clipped"]`` counts the joints clipped in the step) and the other joints move as asked;
     only a step into collision is refused. ``action="cartesian"`` (v1, needs ``goal="position"``):
@@ -157,6 +162,8 @@ class ArmReachEnv(ArmGoalEnv):
       the arm's 0.81 m reach, and a bounding box over-approximates every object type (boxes, cylinders,
       spheres, meshes) with six numbers. It does not say where a rotated or concave object is free
       inside its box: the collision checker stays the judge of validity. The floor is left out.
+      With ``observe_refused=True`` (v2) a last element follows: 1 if the previous step was refused,
+      else 0.
     - ``achieved_goal`` / ``desired_goal``: the current / goal joint configuration normalised to
       [-1, 1] (6), or in goal-position mode (``goal="position"``) the current / goal flange (tool0)
       position in metres in the base frame (3), in [-2, 2].
@@ -239,6 +246,14 @@ class ArmReachEnv(ArmGoalEnv):
     renderer (``envs.gym.render.EnvRenderer``) builds for them on first use.
 
     ## Version history
+    - v2 (``cellplan/IRB140ReachAnywhere-v2`` in the ``benchmark`` cell, ``IRB140ReachAnywhereShelf-v2`` in a
+      new random ``shelf`` cell every episode, and their ``Flat`` twins; README, "Reach from anywhere"):
+      v1's task from random valid starts to goals anywhere (``start="random"``, ``goal_radius=None``),
+      the Cartesian step locking a joint at its limit (``lock_limits=True``) and the observation ending
+      with the previous step's refused flag (``observe_refused=True``); 100-step episodes.
+      ``residual=True`` makes the Cartesian action a correction of the straight-line command
+      (``envs.gym.actions.CartesianAction``; for PPO: HER's relabelled goals would change what a
+      stored action meant).
     - v1 (``cellplan/IRB140Reach-v1`` and the curriculum ids ``IRB140ReachObstacles-v1``,
       ``IRB140ReachBlocked-v1``, ``IRB140ReachShelf-v1``; ``IRB140ReachFlat-v1``): the defaults of the
       field's reach tasks, chosen by measurement (README, "Training a policy"): an empty cell, fixed

@@ -149,7 +149,10 @@ class ArmReachVectorEnv(VectorEnv):
         idx = np.flatnonzero(~resetting)
         if idx.size:
             q = self.configurations[idx]
-            targets = self._targets(q, a[idx])
+            commands = a[idx]
+            if self._cartesian and self.actions.residual:
+                commands = self.actions.command(commands, self._achieved[idx], self._desired[idx])
+            targets = self._targets(q, commands)
             if self.limits == "clip":
                 outside = (targets < self._lower) | (targets > self._upper)
                 clipped[idx] = np.count_nonzero(outside, axis=1)
