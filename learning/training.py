@@ -51,7 +51,9 @@ class TrainSettings:
     ``eval_every`` (env steps, 0 = only at the end), ``eval_episodes``, ``eval_seed``: the periodic
     evaluation; ``curriculum``: goal radii (m) to step through when success reaches
     ``curriculum_threshold``; ``normalize``: normalise observations with running statistics
-    (``learning.normalization``). ``hyperparameters`` override the algorithm's defaults here."""
+    (``learning.normalization``); ``max_seconds``: stop training after this much wall-clock time (the
+    model so far is saved, as after Ctrl-C, and the result says ``stopped_at_time``). ``hyperparameters``
+    override the algorithm's defaults here."""
 
     algo: str
     steps: int
@@ -70,6 +72,7 @@ class TrainSettings:
     curriculum: tuple[float, ...] = ()
     curriculum_threshold: float = 0.8
     normalize: bool = True
+    max_seconds: float | None = None
     hyperparameters: dict = field(default_factory=dict)
 
     def checked(self) -> "TrainSettings":
@@ -231,9 +234,15 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
 
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=10.0)
         normalizer = lambda: ObservationNormalizer.from_vec_normalize(venv)  # noqa: E731
-    out.mkdir(parents=True, exist_ok=True)
     hyper = default_hyperparameters(settings)
-    model = build_model(settings, venv, hyper, reward, episode_steps)
+    try:
+        model = build_model(settings, venv, hyper, reward, episode_steps)
+    except TypeError as exc:  # a hyperparameter the algorithm does not take
+        venv.close()
+        eval_env.close()
+        raise TrainingError(f"{settings.algo.upper()} does not take these hyperparameters "
+                            f"({', '.join(sorted(settings.hyperparameters))}): {exc}") from None
+    out.mkdir(parents=True, exist_ok=True)
     model.set_logger(_logger(out))
     title = f"{settings.algo.upper()}{' + HER' if settings.her else ''} on {settings.env_id}"
     evaluation = make_evaluation_callback(
@@ -248,7 +257,8 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     started, interrupted = time.perf_counter(), False
     try:
         with _terminate_as_interrupt():
-            model.learn(total_timesteps=settings.steps, callback=CallbackList([evaluation, *callbacks]),
+            budget = [] if settings.max_seconds is None else [_time_budget(settings.max_seconds)]
+            model.learn(total_timesteps=settings.steps, callback=CallbackList([evaluation, *budget, *callbacks]),
                         progress_bar=progress_bar)
     except KeyboardInterrupt:
         interrupted = True
@@ -260,6 +270,7 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     rows = evaluation.rows
     config["result"] = {
         "steps": int(model.num_timesteps), "seconds": round(seconds, 2),
+        "stopped_at_time": settings.max_seconds is not None and model.num_timesteps < settings.steps and not interrupted,
         "steps_per_s": round(model.num_timesteps / max(seconds, 1e-9), 1), "interrupted": interrupted,
         "final_evaluation": rows[-1] if rows else None,
         "best_success": evaluation.best if rows and evaluation.best > -1 else None,  # of the final curriculum stage
@@ -268,6 +279,21 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     venv.close()
     eval_env.close()
     return config
+
+
+def _time_budget(seconds: float):
+    """An SB3 callback that ends training once ``seconds`` of wall-clock time have passed since it began
+    (the evaluation callback then evaluates the model as at any other end)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class TimeBudget(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.deadline = time.perf_counter() + seconds
+
+        def _on_step(self) -> bool:
+            return time.perf_counter() < self.deadline
+
+    return TimeBudget()
 
 
 @contextlib.contextmanager

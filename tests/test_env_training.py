@@ -107,6 +107,10 @@ def _train(*args, cwd, timeout=300):
      "doesn't have a vector entry point"),
     (["--algo", "ppo", "--env-id", "cellplan/IRB140ReachFlat-v1", "--vec", "batched", "--env-kw", "backend=bullet",
       "--steps", "10", "--out", "x"], "the batched env runs on the compiled backend ('fast')"),
+    (["--algo", "ppo", "--preset", "anywhere", "--hp", "foo=1", "--steps", "10", "--out", "x"],
+     "PPO does not take these hyperparameters (foo)"),
+    (["--algo", "ppo", "--preset", "anywhere", "--max-minutes", "0", "--steps", "10", "--out", "x"],
+     "expected a positive number, got '0'"),
 ])
 def test_train_policy_refuses_bad_arguments_with_one_sentence(tmp_path, args, message):
     result = _train(*args, cwd=tmp_path)
@@ -245,6 +249,23 @@ def test_the_batched_env_gets_one_gradient_step_per_transition_and_short_ppo_rol
     assert (ppo["n_steps"], ppo["batch_size"]) == (128, 1024)
     with pytest.raises(ValueError, match="unknown vec 'gpu'; one of dummy, subproc, batched"):
         TrainSettings(algo="sac", steps=10, vec="gpu").checked()
+
+
+def test_hyperparameters_and_the_time_budget_reach_the_training():
+    from cellplan.commands.train_policy import parse_args, settings_from
+    from learning.training import _time_budget, default_hyperparameters
+
+    args = parse_args(["--algo", "ppo", "--preset", "anywhere", "--vec", "batched", "--n-envs", "256", "--hp",
+                       "learning_rate=0.001", "--hp", "n_steps=32", "--hp", "log_std_init=-1", "--max-minutes", "29",
+                       "--steps", "100", "--out", "x"])
+    settings = settings_from(args)
+    assert settings.env_id == "cellplan/IRB140ReachAnywhereFlat-v2" and settings.max_seconds == 29 * 60
+    hyper = default_hyperparameters(settings)
+    assert (hyper["learning_rate"], hyper["n_steps"], hyper["log_std_init"]) == (0.001, 32, -1)
+    spent, fresh = _time_budget(0.0), _time_budget(3600.0)
+    for callback in (spent, fresh):
+        callback._on_training_start()
+    assert spent._on_step() is False and fresh._on_step() is True
 
 
 def test_evaluate_policy_on_an_env_the_model_was_not_made_for_is_one_sentence(pillars_policy, tmp_path):

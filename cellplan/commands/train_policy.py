@@ -37,6 +37,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
 def _net(text: str) -> list[int]:
     try:
         sizes = [int(v) for v in text.split(",")]
@@ -89,6 +99,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--goal", choices=("joint", "position"), help="shorthand for --env-kw goal=...")
     parser.add_argument("--reward", choices=("dense", "sparse"), help="shorthand for --env-kw reward=...")
     parser.add_argument("--steps", type=_positive_int, required=True, help="environment steps to train for")
+    parser.add_argument("--max-minutes", type=_positive_float, help="stop after this much wall-clock time (the model so far is saved)")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-envs", type=_positive_int, default=1, help="parallel envs (default 1)")
@@ -102,6 +113,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--curriculum", type=_radii, default=[],
                         help="goal radii (m) to grow through as evaluated success reaches --curriculum-threshold")
     parser.add_argument("--curriculum-threshold", type=float, default=0.8)
+    parser.add_argument("--hp", type=env_kw, action="append", default=[], metavar="KEY=VALUE",
+                        help="an algorithm hyperparameter over the defaults (repeat); e.g. --hp learning_rate=0.001 "
+                             "--hp n_steps=32 --hp log_std_init=-1")
     parser.add_argument("--threads", type=_positive_int, default=1,
                         help="torch threads (default 1: more threads on a busy 2-core machine are slower)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -139,6 +153,7 @@ def settings_from(args: argparse.Namespace):
         net=tuple(args.net) if args.net else None, threads=args.threads,
         eval_every=args.eval_every or max(1000, steps // 10), eval_episodes=args.eval_episodes,
         curriculum=tuple(args.curriculum), curriculum_threshold=args.curriculum_threshold,
+        max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes, hyperparameters=dict(args.hp),
     )
 
 
@@ -173,9 +188,10 @@ def main(argv=None) -> int:
     else:  # interrupted before the first evaluation
         evaluated = "not evaluated yet"
     written = [p for p in (out / "model.zip", out / "learning_curve.png") if p.is_file()]
+    stopped = " (stopped at --max-minutes)" if result.get("stopped_at_time") else ""
     print(f"{'interrupted: ' if result['interrupted'] else ''}trained {config['algo']}"
           f"{' + HER' if config['her'] else ''} on {config['env_id']} for {result['steps']} steps in "
-          f"{result['seconds']:.1f} s ({result['steps_per_s']:.0f} steps/s); {evaluated}; wrote "
+          f"{result['seconds']:.1f} s{stopped} ({result['steps_per_s']:.0f} steps/s); {evaluated}; wrote "
           + ", ".join(map(str, written)))
     return 130 if result["interrupted"] else 0
 

@@ -51,7 +51,9 @@ CURRICULUM: dict[str, tuple[str, dict, int]] = {
 #: (``lock_limits=True``: a clipped step stalls the flange from random starts near the limits).
 #: The observation ends with the previous step's refused flag (``observe_refused=True``): a refused step
 #: leaves the rest of it unchanged, and a deterministic policy would repeat the refused action forever.
-V2 = {**V1, "start": "random", "goal_radius": None, "lock_limits": True, "observe_refused": True, "max_tries": 1000}
+#: The reward is dense (progress, a collision penalty, a success bonus): what PPO learns from.
+V2 = {**V1, "reward": "dense", "start": "random", "goal_radius": None, "lock_limits": True, "observe_refused": True,
+      "max_tries": 1000}
 
 #: The from-anywhere presets: preset name -> (id, kwargs over V2, episode steps).
 ANYWHERE: dict[str, tuple[str, dict, int]] = {
