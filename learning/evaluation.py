@@ -86,10 +86,13 @@ def random_predictor(action_space, seed: int = 0) -> Callable[[Any], np.ndarray]
 def straight_line_predictor(env) -> Callable[[Any], np.ndarray]:
     """``predict(obs)`` of the controller that moves the flange straight at the goal, ignoring obstacles:
     ``clip((desired - achieved) / cartesian_step, -1, 1)`` (an env with position goals and the Cartesian
-    action; the baseline that shows what a learned policy adds by going around)."""
+    action; the baseline that shows what a learned policy adds by going around; with ``residual=True``
+    the zero action, which is that command)."""
     actions = env.unwrapped.actions
     if getattr(actions, "dim", None) != 3 or not hasattr(actions, "step"):
         raise ValueError("the straight-line baseline needs the Cartesian action (action='cartesian')")
+    if getattr(actions, "residual", False):  # the residual action's zero is the straight-line command
+        return lambda obs: np.zeros(3, np.float32)
     step = float(actions.step)
     return lambda obs: np.clip((obs["desired_goal"].astype(np.float64) - obs["achieved_goal"]) / step, -1.0, 1.0)
 

@@ -55,6 +55,10 @@ QUICK_SIZES = [
      "--problems 1 --seed 1 --time 1 --json out/compare_reachin.json"),
     # PPO: one rollout of 256 steps and one update; the final evaluation on 2 episodes
     ("--family shelf --steps 2048 --out models/policy", "--family shelf --steps 256 --eval-episodes 2 --out models/policy"),
+    # reach from anywhere: one PPO rollout (256 batched envs x 32 steps) and its update; 3 evaluation episodes
+    ("--steps 3000000 --max-minutes 29 --eval-every 200000 --out models/anywhere",
+     "--steps 512 --max-minutes 29 --eval-every 200000 --eval-episodes 2 --out models/anywhere"),
+    ("--model models/anywhere --episodes 100", "--model models/anywhere --episodes 3"),
     # the SB3 example: one rollout (n_steps=512) and one update instead of four
     ("model.learn(total_timesteps=2_048)", "model.learn(total_timesteps=512)"),
     # the planning profile, the whole-call table and plan_many: a few calls each, every column written
