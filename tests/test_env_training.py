@@ -247,6 +247,8 @@ def test_the_batched_env_gets_one_gradient_step_per_transition_and_short_ppo_rol
     assert "gradient_steps" not in default_hyperparameters(TrainSettings(algo="sac", steps=4000, her=True, n_envs=4))
     ppo = default_hyperparameters(TrainSettings(algo="ppo", steps=8192, n_envs=64, vec="batched"))
     assert (ppo["n_steps"], ppo["batch_size"]) == (128, 1024)
+    many = default_hyperparameters(TrainSettings(algo="ppo", steps=8192, n_envs=64))  # 64 single envs: the same
+    assert (many["n_steps"], many["batch_size"]) == (128, 1024)
     with pytest.raises(ValueError, match="unknown vec 'gpu'; one of dummy, subproc, batched"):
         TrainSettings(algo="sac", steps=10, vec="gpu").checked()
 
