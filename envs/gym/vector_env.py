@@ -14,8 +14,8 @@ generator and the reach task's own ``draw`` (so start and goal are those of the 
 checker's scene.
 
 What it takes: the keyword arguments of ``ArmReachEnv`` for a kinematic env in a fixed scene (the
-presets v0, v1, Flat-v1, Obstacles-v1, Blocked-v1); ``scene="random"``, ``dynamic=True``,
-``step_resolution``, rendering and a backend other than ``"fast"`` are refused with one sentence.
+presets v0, v1, Flat-v1, Obstacles-v1, Blocked-v1, Anywhere-v2, AnywhereFlat-v2); ``scene="random"``,
+``dynamic=True``, ``step_resolution``, rendering and a backend other than ``"fast"`` are refused with one sentence.
 ``max_episode_steps`` (the id's, as ``make_vec`` passes it) truncates; ``flat=True`` gives the flat
 ``Box`` observations of the Flat ids.
 
