@@ -36,12 +36,14 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("make-problems", "make_problems", "MotionBenchMaker-style problem sets for a cellplan robot"),
     ("make-dataset", "make_dataset", "a dataset of solved planning problems in random scenes (resumable)"),
     ("train-sampler", "train_sampler", "train the conditional-VAE sampler on a dataset or problem set"),
+    ("train-retrieval", "train_retrieval", "an experience library for retrieval planning from a problem set"),
     ("train-policy", "train_policy", "train an RL policy (SAC, TQC, PPO) on a reach env"),
     ("evaluate-policy", "evaluate_policy", "evaluate a trained policy on held-out seeds (JSON)"),
     ("compare", "compare", "learned against classical planning on held-out problems"),
     ("rollout-control", "rollout_control", "what a policy's rollout does on held-out problems, against controls"),
     ("survey-placements", "survey_placements", "valid problems of a MotionBenchMaker family per robot placement"),
     ("render-problem-sets", "render_problem_sets", "pictures of the MotionBenchMaker families with the robot"),
+    ("compare-models", "compare_models", "two collision models of one robot (the Panda's meshes, VAMP's spheres) on MBM problems"),
     ("check-agreement", "check_agreement", "agreement of the fast collision backend with PyBullet"),
     ("search-contract", "search_contract", "adversarial search of both backends' contact contracts at edges and corners"),
     ("bench-world", "bench_world", "collision-checking speed of both backends (make bench)"),
@@ -52,6 +54,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("bench-training", "bench_training", "RL training throughput on the reach env"),
     ("bench-dataset", "bench_dataset", "dataset generation with both collision backends"),
     ("bench-problem-sets", "bench_problem_sets", "every MotionBenchMaker family: train, compare, tabulate"),
+    ("check-cost", "check_cost", "time to solution of classical and learned planners against the cost of a check"),
 )
 
 _MODULES = {name: module for name, module, _ in COMMANDS}

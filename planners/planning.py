@@ -100,12 +100,18 @@ def plan(
     (other arguments) before planning. Returns a ``Plan``; no exact solution gives ``solved=False``.
     """
     with verifier_for(checker, verifier) as dense:
+        checks0 = checker.checks
         request = make_request(
             checker, start, goal, planner=planner, time_limit=time_limit, seed=seed, simplify=simplify,
             min_states=min_states, resolution=resolution, goal_pose=goal_pose, optimize=optimize,
             verify_resolution=verify_resolution, verifier=dense, sampler=sampler, params=planner_params,
         )
-        return run(request, verbose=verbose)
+        asked = checker.checks - checks0  # the start and goal checks
+        result = run(request, verbose=verbose)
+        if asked:
+            result.checks += asked
+            result.checks_by_step["request"] = asked
+        return result
 
 
 def run(request: PlanRequest, verbose: bool = False) -> Plan:
@@ -189,7 +195,8 @@ def _solve_on(request: PlanRequest, setup) -> Plan:
 
 def solve_by_lazy_chain(request: PlanRequest) -> Plan:
     """Seeding for planners that take no sampler: a lazy roadmap over the request's sampler's
-    configurations (``planners.lazy_chain``: the straight segment first, then the shortest chain of
+    configurations (``planners.lazy_chain``: the straight segment first, then the sampler's seed chains
+    when it has ``chains``, then the shortest chain of
     straight segments through drawn configurations, checked only along candidate chains); the chain is
     post-processed like any solution. Without a chain, plain ``request.planner`` with the time that is
     left (the chain's checks and time count)."""
