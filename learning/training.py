@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from cellio import atomic_path, atomic_write_text
-from learning.evaluation import EVAL_SEED, evaluate, make_evaluation_callback, model_predictor
+from learning.evaluation import BASELINES, EVAL_SEED, evaluate, make_evaluation_callback, model_predictor
 from learning.normalization import ObservationNormalizer, identity
 
 CONFIG_SCHEMA = 2
@@ -51,7 +51,9 @@ class TrainSettings:
     ``eval_every`` (env steps, 0 = only at the end), ``eval_episodes``, ``eval_seed``: the periodic
     evaluation; ``curriculum``: goal radii (m) to step through when success reaches
     ``curriculum_threshold``; ``normalize``: normalise observations with running statistics
-    (``learning.normalization``). ``hyperparameters`` override the algorithm's defaults here."""
+    (``learning.normalization``); ``max_seconds``: stop training after this much wall-clock time (the
+    model so far is saved, as after Ctrl-C, and the result says ``stopped_at_time``). ``hyperparameters``
+    override the algorithm's defaults here."""
 
     algo: str
     steps: int
@@ -70,6 +72,7 @@ class TrainSettings:
     curriculum: tuple[float, ...] = ()
     curriculum_threshold: float = 0.8
     normalize: bool = True
+    max_seconds: float | None = None
     hyperparameters: dict = field(default_factory=dict)
 
     def checked(self) -> "TrainSettings":
@@ -125,8 +128,8 @@ def _v0_asked_for():
 def default_hyperparameters(settings: TrainSettings) -> dict:
     """The algorithm's settings: for SAC/TQC those RL Zoo uses on the field's reach tasks (learning
     rate 1e-3, batch 256, gamma 0.95, tau 0.05, a 64x64 net; see the README for why)."""
-    if settings.algo == "ppo" and settings.vec == "batched":
-        # hundreds of envs: short rollouts each, 8 minibatches per epoch (not thousands of 64-sample ones)
+    if settings.algo == "ppo" and (settings.vec == "batched" or settings.n_envs >= 16):
+        # many envs: short rollouts each, 8 minibatches per epoch (not thousands of 64-sample ones)
         n_steps = max(16, min(128, settings.steps // settings.n_envs))
         out = {"n_steps": n_steps, "batch_size": max(64, n_steps * settings.n_envs // 8), "net_arch": [256, 256]}
     elif settings.algo == "ppo":
@@ -158,6 +161,8 @@ def build_model(settings: TrainSettings, venv, hyper: dict, reward: str, max_epi
     """The SB3 model of ``settings`` on ``venv`` (HER with ``copy_info_dict`` for the dense reward)."""
     hyper = dict(hyper)
     policy_kwargs = {"net_arch": hyper.pop("net_arch")}
+    if "log_std_init" in hyper:  # the Gaussian policy's initial log standard deviation (SAC/TQC/PPO)
+        policy_kwargs["log_std_init"] = hyper.pop("log_std_init")
     cls = algorithm_class(settings.algo)
     if settings.algo == "ppo":
         return cls("MlpPolicy", venv, policy_kwargs=policy_kwargs, seed=settings.seed, verbose=0, **hyper)
@@ -229,9 +234,15 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
 
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False, clip_obs=10.0)
         normalizer = lambda: ObservationNormalizer.from_vec_normalize(venv)  # noqa: E731
-    out.mkdir(parents=True, exist_ok=True)
     hyper = default_hyperparameters(settings)
-    model = build_model(settings, venv, hyper, reward, episode_steps)
+    try:
+        model = build_model(settings, venv, hyper, reward, episode_steps)
+    except TypeError as exc:  # a hyperparameter the algorithm does not take
+        venv.close()
+        eval_env.close()
+        raise TrainingError(f"{settings.algo.upper()} does not take these hyperparameters "
+                            f"({', '.join(sorted(settings.hyperparameters))}): {exc}") from None
+    out.mkdir(parents=True, exist_ok=True)
     model.set_logger(_logger(out))
     title = f"{settings.algo.upper()}{' + HER' if settings.her else ''} on {settings.env_id}"
     evaluation = make_evaluation_callback(
@@ -246,7 +257,8 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     started, interrupted = time.perf_counter(), False
     try:
         with _terminate_as_interrupt():
-            model.learn(total_timesteps=settings.steps, callback=CallbackList([evaluation, *callbacks]),
+            budget = [] if settings.max_seconds is None else [_time_budget(settings.max_seconds)]
+            model.learn(total_timesteps=settings.steps, callback=CallbackList([evaluation, *budget, *callbacks]),
                         progress_bar=progress_bar)
     except KeyboardInterrupt:
         interrupted = True
@@ -258,6 +270,7 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     rows = evaluation.rows
     config["result"] = {
         "steps": int(model.num_timesteps), "seconds": round(seconds, 2),
+        "stopped_at_time": settings.max_seconds is not None and model.num_timesteps < settings.steps and not interrupted,
         "steps_per_s": round(model.num_timesteps / max(seconds, 1e-9), 1), "interrupted": interrupted,
         "final_evaluation": rows[-1] if rows else None,
         "best_success": evaluation.best if rows and evaluation.best > -1 else None,  # of the final curriculum stage
@@ -266,6 +279,21 @@ def train(settings: TrainSettings, out: str | os.PathLike, callbacks=(), progres
     venv.close()
     eval_env.close()
     return config
+
+
+def _time_budget(seconds: float):
+    """An SB3 callback that ends training once ``seconds`` of wall-clock time have passed since it began
+    (the evaluation callback then evaluates the model as at any other end)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class TimeBudget(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.deadline = time.perf_counter() + seconds
+
+        def _on_step(self) -> bool:
+            return time.perf_counter() < self.deadline
+
+    return TimeBudget()
 
 
 @contextlib.contextmanager
@@ -424,3 +452,18 @@ def evaluate_folder(folder: str | os.PathLike, episodes: int, seed: int = EVAL_S
     finally:
         env.close()
     return {**result.as_dict(), "env_id": env_id, "env_kwargs": kwargs, "seed": seed, "model": str(folder)}
+
+
+def evaluate_baseline(name: str, env_id: str, episodes: int, seed: int = EVAL_SEED, env_kwargs: dict | None = None) -> dict:
+    """Evaluate a baseline controller (``learning.evaluation.BASELINES``: "random", "straight") on
+    ``env_id`` with its registered arguments and ``env_kwargs`` on top, as ``evaluate_folder`` does a
+    model: the same episodes for the same seed."""
+    if name not in BASELINES:
+        raise TrainingError(f"unknown baseline {name!r}; baselines: {', '.join(BASELINES)}")
+    kwargs, steps = resolve_env(env_id, env_kwargs or {})
+    env = make_env(env_id, kwargs, steps)
+    try:
+        result = evaluate(BASELINES[name](env), env, episodes, seed)
+    finally:
+        env.close()
+    return {**result.as_dict(), "env_id": env_id, "env_kwargs": kwargs, "seed": seed, "model": f"baseline:{name}"}

@@ -37,6 +37,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
 def _net(text: str) -> list[int]:
     try:
         sizes = [int(v) for v in text.split(",")]
@@ -81,7 +91,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--her", action="store_true", help="HER replay buffer (SAC, TQC) on a Dict env")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--env-id", help="a registered id, e.g. cellplan/IRB140Reach-v1")
-    which.add_argument("--preset", help="a curriculum preset: " + ", ".join(_preset_names()))
+    which.add_argument("--preset", help="a preset (its Flat twin with --algo ppo): " + ", ".join(_preset_names()))
     parser.add_argument("--env-kw", type=env_kw, action="append", default=[], metavar="KEY=VALUE",
                         help="an env constructor argument (repeat); e.g. --env-kw goal_radius=0.3")
     parser.add_argument("--scene", help="shorthand for --env-kw scene=...: 'random', a scene name or file")
@@ -89,6 +99,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--goal", choices=("joint", "position"), help="shorthand for --env-kw goal=...")
     parser.add_argument("--reward", choices=("dense", "sparse"), help="shorthand for --env-kw reward=...")
     parser.add_argument("--steps", type=_positive_int, required=True, help="environment steps to train for")
+    parser.add_argument("--max-minutes", type=_positive_float, help="stop after this much wall-clock time (the model so far is saved)")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n-envs", type=_positive_int, default=1, help="parallel envs (default 1)")
@@ -102,6 +113,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--curriculum", type=_radii, default=[],
                         help="goal radii (m) to grow through as evaluated success reaches --curriculum-threshold")
     parser.add_argument("--curriculum-threshold", type=float, default=0.8)
+    parser.add_argument("--hp", type=env_kw, action="append", default=[], metavar="KEY=VALUE",
+                        help="an algorithm hyperparameter over the defaults (repeat); e.g. --hp learning_rate=0.001 "
+                             "--hp n_steps=32 --hp log_std_init=-1")
     parser.add_argument("--threads", type=_positive_int, default=1,
                         help="torch threads (default 1: more threads on a busy 2-core machine are slower)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -112,20 +126,22 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 
 def _preset_names() -> list[str]:
-    from envs.gym.registration import CURRICULUM
+    from envs.gym.registration import PRESETS
 
-    return list(CURRICULUM)
+    return list(PRESETS)
 
 
 def settings_from(args: argparse.Namespace):
-    from envs.gym.registration import CURRICULUM
+    from envs.gym.registration import PRESETS
     from learning.training import TrainSettings
 
     env_id = args.env_id
     if args.preset is not None:
-        if args.preset not in CURRICULUM:
-            fail(f"unknown preset {args.preset!r}; presets: {', '.join(CURRICULUM)}")
-        env_id = CURRICULUM[args.preset][0]
+        if args.preset not in PRESETS:
+            fail(f"unknown preset {args.preset!r}; presets: {', '.join(PRESETS)}")
+        env_id = PRESETS[args.preset][0]
+        if args.algo == "ppo":  # PPO has no HER: the preset's flat twin (one Box), where there is one
+            env_id = _flat_twin(env_id)
     kwargs = dict(args.env_kw)
     for name in ("scene", "family", "goal", "reward"):
         if getattr(args, name) is not None:
@@ -137,7 +153,18 @@ def settings_from(args: argparse.Namespace):
         net=tuple(args.net) if args.net else None, threads=args.threads,
         eval_every=args.eval_every or max(1000, steps // 10), eval_episodes=args.eval_episodes,
         curriculum=tuple(args.curriculum), curriculum_threshold=args.curriculum_threshold,
+        max_seconds=None if args.max_minutes is None else 60.0 * args.max_minutes, hyperparameters=dict(args.hp),
     )
+
+
+def _flat_twin(env_id: str) -> str:
+    """The Flat id of a Dict id ("cellplan/IRB140ReachAnywhere-v2" -> "cellplan/IRB140ReachAnywhereFlat-v2")
+    when it is registered; else the id itself (its Dict observations are then refused with one sentence)."""
+    from envs.gym.registration import ENV_IDS
+
+    name, _, version = env_id.rpartition("-")
+    flat = f"{name}Flat-{version}"
+    return flat if flat in ENV_IDS else env_id
 
 
 def main(argv=None) -> int:
@@ -161,9 +188,10 @@ def main(argv=None) -> int:
     else:  # interrupted before the first evaluation
         evaluated = "not evaluated yet"
     written = [p for p in (out / "model.zip", out / "learning_curve.png") if p.is_file()]
+    stopped = " (stopped at --max-minutes)" if result.get("stopped_at_time") else ""
     print(f"{'interrupted: ' if result['interrupted'] else ''}trained {config['algo']}"
           f"{' + HER' if config['her'] else ''} on {config['env_id']} for {result['steps']} steps in "
-          f"{result['seconds']:.1f} s ({result['steps_per_s']:.0f} steps/s); {evaluated}; wrote "
+          f"{result['seconds']:.1f} s{stopped} ({result['steps_per_s']:.0f} steps/s); {evaluated}; wrote "
           + ", ".join(map(str, written)))
     return 130 if result["interrupted"] else 0
 

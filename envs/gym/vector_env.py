@@ -14,8 +14,8 @@ generator and the reach task's own ``draw`` (so start and goal are those of the 
 checker's scene.
 
 What it takes: the keyword arguments of ``ArmReachEnv`` for a kinematic env in a fixed scene (the
-presets v0, v1, Flat-v1, Obstacles-v1, Blocked-v1); ``scene="random"``, ``dynamic=True``,
-``step_resolution``, rendering and a backend other than ``"fast"`` are refused with one sentence.
+presets v0, v1, Flat-v1, Obstacles-v1, Blocked-v1, Anywhere-v2, AnywhereFlat-v2); ``scene="random"``,
+``dynamic=True``, ``step_resolution``, rendering and a backend other than ``"fast"`` are refused with one sentence.
 ``max_episode_steps`` (the id's, as ``make_vec`` passes it) truncates; ``flat=True`` gives the flat
 ``Box`` observations of the Flat ids.
 
@@ -99,6 +99,7 @@ class ArmReachVectorEnv(VectorEnv):
         self._achieved = np.zeros((N, g), np.float32)
         self._desired = np.zeros((N, g), np.float32)
         self._prev_action = np.zeros((N, self.actions.dim), np.float32)
+        self._refused = np.zeros(N, bool)  # the last step's, observed with encoder.observe_refused
         self._distance = np.zeros(N)
         self._elapsed = np.zeros(N, np.int64)
         self._needs_reset = np.zeros(N, bool)
@@ -148,7 +149,10 @@ class ArmReachVectorEnv(VectorEnv):
         idx = np.flatnonzero(~resetting)
         if idx.size:
             q = self.configurations[idx]
-            targets = self._targets(q, a[idx])
+            commands = a[idx]
+            if self._cartesian and self.actions.residual:
+                commands = self.actions.command(commands, self._achieved[idx], self._desired[idx])
+            targets = self._targets(q, commands)
             if self.limits == "clip":
                 outside = (targets < self._lower) | (targets > self._upper)
                 clipped[idx] = np.count_nonzero(outside, axis=1)
@@ -166,6 +170,7 @@ class ArmReachVectorEnv(VectorEnv):
                 self._distance[moved] = self.task.distance(self._achieved[moved], self._desired[moved])
             d = self._distance[idx]
             self._prev_action[idx] = a[idx].astype(np.float32)
+            self._refused[idx] = refused[idx]
             rewards[idx] = self.task.reward(d_prev, d, refused[idx])
             success = d < self.task.goal_tolerance
             term = (success & self.terminate_on_success) | (refused[idx] & (self.on_collision == "terminate"))
@@ -214,6 +219,7 @@ class ArmReachVectorEnv(VectorEnv):
         checks[rows[: spent % max(1, len(rows))]] += 1
         self._distance[rows] = self.task.distance(self._achieved[rows], self._desired[rows])
         self._prev_action[rows] = 0.0
+        self._refused[rows] = False
         self._elapsed[rows] = 0
         return checks
 
@@ -222,8 +228,12 @@ class ArmReachVectorEnv(VectorEnv):
         if not self._cartesian:
             return q + a * self.actions.max_step
         out = np.empty_like(q)
-        kernels.cartesian_targets(q, a * self.actions.step, self._dh, self.actions.max_step, self.actions.damping,
-                                  self.actions.iterations, out)
+        act = self.actions
+        if act.lock_limits:
+            kernels.cartesian_targets_locked(q, a * act.step, self._dh, self._lower, self._upper, act.max_step,
+                                             act.damping, act.iterations, out)
+        else:
+            kernels.cartesian_targets(q, a * act.step, self._dh, act.max_step, act.damping, act.iterations, out)
         return out
 
     def _goals(self, q: np.ndarray) -> np.ndarray:
@@ -249,7 +259,9 @@ class ArmReachVectorEnv(VectorEnv):
         obs = np.empty((self.num_envs, enc.obs_dim), np.float32)
         obs[:, :n] = np.minimum(np.maximum((self.configurations - self._mid) / self._half, -1.0), 1.0)
         obs[:, n:m] = self._prev_action
-        obs[:, m:] = self._obstacles[None]
+        obs[:, m:m + self._obstacles.size] = self._obstacles[None]
+        if enc.observe_refused:
+            obs[:, -1] = self._refused
         if self.flat:
             return np.concatenate([obs, self._achieved, self._desired], axis=1)
         return {"observation": obs, "achieved_goal": self._achieved.copy(), "desired_goal": self._desired.copy()}
