@@ -109,3 +109,12 @@ def test_a_costly_checker_gives_the_same_answers_and_spends_its_cost(tiny):
     assert time.perf_counter() - t0 >= 300e-6 * (costly.checks - c0)
     with pytest.raises(ValueError, match="non-negative number of microseconds"):
         CostlyChecker(checker, -1)
+    # every ability it declares is there, so the planners can use each (plan() smooths in one compiled call)
+    for ability, method in (("edge_checks", "edge_valid"), ("motion_batches", "motions_valid"),
+                            ("compiled_smoothing", "smooth_bspline")):
+        assert getattr(costly.abilities, ability) == hasattr(costly, method), method
+    import planners
+
+    for problem in problems[:2]:
+        checker.set_scene(problem.scene)
+        assert planners.plan(CostlyChecker(checker, 0.0), problem.start, problem.goal, time_limit=2.0, seed=1).solved

@@ -40,6 +40,8 @@ class CostlyChecker:
             self.edge_valid = self._edge_valid
         if inner.abilities.motion_batches:
             self.motions_valid = self._motions_valid
+        if inner.abilities.compiled_smoothing:
+            self.smooth_bspline = self._smooth_bspline
 
     # the protocol's attributes, read through
     @property
@@ -95,6 +97,12 @@ class CostlyChecker:
     def _motions_valid(self, A, B, steps) -> np.ndarray:
         before = self.inner.checks
         out = self.inner.motions_valid(A, B, steps)
+        self._spend(before)
+        return out
+
+    def _smooth_bspline(self, P, resolution: float, max_steps: int, min_change: float) -> np.ndarray:
+        before = self.inner.checks
+        out = self.inner.smooth_bspline(P, resolution, max_steps, min_change)
         self._spend(before)
         return out
 
