@@ -133,25 +133,36 @@ class Excess:
 
 @njit(cache=True)
 def _row_ratio(values, lo, hi, out, which):  # pragma: no cover - compiled
-    """Per sample: the largest value / bound-on-its-side over the columns, and its column."""
+    """Per sample: the largest value / bound-on-its-side over the columns, and its column; lo, hi are
+    (M, R) or (1, R) (the same bounds for every sample)."""
+    per_row = lo.shape[0] > 1
     for k in range(values.shape[0]):
+        kb = k if per_row else 0
         best, arg = -np.inf, 0
         for j in range(values.shape[1]):
             v = values[k, j]
-            r = v / hi[k, j] if v >= 0 else v / lo[k, j]
+            r = v / hi[kb, j] if v >= 0 else v / lo[kb, j]
             if r > best:
                 best, arg = r, j
         out[k], which[k] = best, arg
+
+
+def _bounds(x, shape) -> NDArray[np.float64]:
+    """Bounds broadcast to (M, R), kept as one (1, R) row when they are the same for every sample."""
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 2 and x.shape[0] == 1:
+        x = x[0]
+    if x.ndim < 2:
+        return np.ascontiguousarray(np.broadcast_to(x, shape[1:])).reshape(1, shape[1])
+    return np.ascontiguousarray(np.broadcast_to(x, shape))
 
 
 def _ratio(values: NDArray, lo, hi) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """(M,) the largest value / the bound on its side per row of `values` (M, R), and its column;
     lo, hi broadcast against `values`."""
     values = np.ascontiguousarray(values, dtype=float)
-    lo = np.ascontiguousarray(np.broadcast_to(lo, values.shape), dtype=float)
-    hi = np.ascontiguousarray(np.broadcast_to(hi, values.shape), dtype=float)
     out, which = np.empty(values.shape[0]), np.empty(values.shape[0], dtype=np.int64)
-    _row_ratio(values, lo, hi, out, which)
+    _row_ratio(values, _bounds(lo, values.shape), _bounds(hi, values.shape), out, which)
     return out, which
 
 

@@ -9,7 +9,7 @@ from typing import Literal, Optional, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .dynamics import InverseDynamics, PathDynamics, path_dynamics
+from .dynamics import InverseDynamics, PathDynamics, extend_path_dynamics, path_dynamics
 from .limits import Limits
 from .path import Path
 from .grid import DEFAULT_GRID, auto_grid, limit_excess, make_grid, split_pieces
@@ -237,17 +237,21 @@ def retime(
         how = f"grid of {len(s)} points" + (" as asked" if np.ndim(grid) else f" ({len(path.knots)} path states among them)")
     solve = dict(limits=limits, inverse_dynamics=inverse_dynamics, gamma=gamma, start_b=start_b, end_b=end_b,
                  method=method, solver=solver, batched=batched, midpoints=midpoints, settings=solver_settings)
-    traj = _solve_on(path, s, t0=t0, **solve)
+    traj, pd = _solve_on(path, s, t0=t0, **solve)
     if not refine:
         traj.grid_note = how
         return traj
-    return _refine_until_met(path, s, traj, how, tolerance, solve, t0)
+    if batched is None and pd.batched is not None:
+        solve["batched"] = traj.batched = pd.batched  # tested once; the checks and re-solves reuse the answer
+    return _refine_until_met(path, s, traj, pd, how, tolerance, solve, t0)
 
 
-def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, how: str, tolerance: float, solve: dict,
-                      t0: float) -> Trajectory:
+def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, pd: PathDynamics, how: str, tolerance: float,
+                      solve: dict, t0: float) -> Trajectory:
     """Split the intervals where the sampled trajectory exceeds a limit by more than 0.4 `tolerance`
-    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`) and solve again, until none does or MAX_REFINEMENTS rounds are done; notes it in grid_note."""
+    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`) and solve again, until none does or
+    MAX_REFINEMENTS rounds are done; notes it in grid_note. A refined grid keeps every point of the
+    previous one, whose path data `pd` (q, q', q'', m, c, g) is reused: only the new points are evaluated."""
     first, total_time = len(s), traj.solve_time
     reasons = []
     for rounds in range(MAX_REFINEMENTS + 1):
@@ -257,7 +261,8 @@ def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, how: str, tolera
             break
         reasons.append(ex.describe())
         s = _refine(s, bad, path.knots, split_pieces(ex.ratio, 0.2 * tolerance))
-        traj = _solve_on(path, s, t0=time.perf_counter(), **solve)
+        pd = extend_path_dynamics(path, pd, s, solve["inverse_dynamics"], solve["batched"])
+        traj, pd = _solve_on(path, s, t0=time.perf_counter(), pd=pd, **solve)
         total_time += traj.solve_time
     traj.solve_time = total_time
     traj.setup_time = time.perf_counter() - t0 - total_time
@@ -271,15 +276,18 @@ def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, how: str, tolera
 
 
 def _solve_on(path: Path, s: NDArray, *, limits: Limits, inverse_dynamics, gamma: float, start_b: float,
-              end_b: float, method: str, solver: str, batched, midpoints, settings: dict, t0: float) -> Trajectory:
-    """One solve on grid `s` with the chosen method; returns the Trajectory."""
-    pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
+              end_b: float, method: str, solver: str, batched, midpoints, settings: dict, t0: float,
+              pd: Optional[PathDynamics] = None) -> tuple[Trajectory, PathDynamics]:
+    """One solve on grid `s` with the chosen method (path data `pd` on `s`: computed when None); returns
+    the Trajectory and the path data."""
+    if pd is None:
+        pd = path_dynamics(path, s, inverse_dynamics, batched=batched)
     _check_rest(pd, limits)
     _check_boundary_speed(pd, limits, start_b, end_b)
     if method in ("jerk", "jerk-socp"):
         from .jerk import retime_jerk
 
-        return retime_jerk(path, s, limits, inverse_dynamics, gamma, batched, t0, method=method, pd=pd)
+        return retime_jerk(path, s, limits, inverse_dynamics, gamma, batched, t0, method=method, pd=pd), pd
     vel_points = velocity_points(path, s, limits, q=pd.q, dq=pd.dq, ddq=pd.ddq) if midpoints else None
     info = dict(gamma=gamma, inverse_dynamics=inverse_dynamics, batched=batched)
     if method == "fast":
@@ -289,7 +297,7 @@ def _solve_on(path: Path, s: NDArray, *, limits: Limits, inverse_dynamics, gamma
         setup = time.perf_counter() - t0 - res.solve_time
         return Trajectory.from_profile(path, limits, s, res.b, status="Solved", solve_time=res.solve_time,
                                        setup_time=setup, iterations=0, objective=float("nan"),
-                                       solver="reachability", method="fast", **info)
+                                       solver="reachability", method="fast", **info), pd
     pd_mid = None
     if midpoints is True and limits.row_limits():
         id_mid = inverse_dynamics if limits.needs_dynamics else None
@@ -316,4 +324,4 @@ def _solve_on(path: Path, s: NDArray, *, limits: Limits, inverse_dynamics, gamma
     b[0], b[-1] = start_b, end_b
     return Trajectory.from_profile(path, limits, s, b, status=status, solve_time=res.solve_time, setup_time=setup,
                                    iterations=res.iterations, objective=res.objective, solver=solver,
-                                   method="socp", **info)
+                                   method="socp", **info), pd
