@@ -53,3 +53,36 @@ def test_a_cusp_gets_a_bounded_grid_and_meets_the_limits():
     assert np.max(np.abs(sm.qd) / v) <= 1.005 and np.max(np.abs(sm.qdd) / a) <= 1.005
     np.testing.assert_allclose(sm.q[-1], home, atol=1e-12)
     assert traj.duration == retime(p, Limits(v, a)).duration  # same input, same result
+
+
+def test_a_refinement_round_reuses_path_data_and_checks_with_the_same_result_as_from_scratch():
+    """The refinement keeps the previous grid's path data (q, q', q'', m, c, g) and the check results of
+    unchanged intervals: both must equal what a fresh evaluation on the refined grid gives."""
+    from trajopt.dynamics import extend_path_dynamics, path_dynamics
+    from trajopt.grid import limit_excess
+
+    rng = np.random.default_rng(5)
+    path = Path(np.cumsum(rng.normal(scale=0.4, size=(30, 3)), axis=0))
+
+    def inverse_dynamics(q, qd, qdd):  # a batched toy arm: inertia depends on q, velocity product terms, gravity
+        return (2.0 + np.cos(q)) * qdd + 0.3 * qd * qd[..., ::-1] + 4.0 * np.sin(q)
+
+    lim = Limits(velocity=np.full(3, 2.0), acceleration=np.full(3, 5.0), torque=np.full(3, 40.0))
+    first = retime(path, lim, inverse_dynamics, grid=120, refine=False)
+    ex = limit_excess(first)
+    bad = ex.ratio > 1.002
+    assert bad.any()  # the coarse grid overshoots somewhere, so there is a round to test
+    s2 = refine(first.s, bad, path.knots, split_pieces(ex.ratio, 0.001))
+    pd1 = path_dynamics(path, first.s, inverse_dynamics)
+    pd2, fresh = extend_path_dynamics(path, pd1, s2, inverse_dynamics, True), path_dynamics(path, s2, inverse_dynamics)
+    for name in ("q", "dq", "ddq", "m", "c", "g"):
+        np.testing.assert_array_equal(getattr(pd2, name), getattr(fresh, name))
+    second = retime(path, lim, inverse_dynamics, grid=s2, refine=False)
+    again, full = limit_excess(second, ex), limit_excess(second)
+    np.testing.assert_array_equal(again.ratio, full.ratio)
+    assert (again.worst, again.kind, again.joint, again.s) == (full.worst, full.kind, full.joint, full.s)
+    # and the default refined call meets the limits when sampled at 1 kHz
+    traj = retime(path, lim, inverse_dynamics, grid=120)
+    sm = traj.sample(1e-3)
+    assert np.max(np.abs(sm.qdd) / 5.0) < 1.005 and np.max(np.abs(sm.qd) / 2.0) < 1.005
+    assert np.max(np.abs(sm.tau) / 40.0) < 1.005

@@ -126,6 +126,10 @@ class Excess:
     kind: str
     joint: int
     s: float
+    #: what the next round's check reuses (:func:`limit_excess` with ``previous``): the checked
+    #: trajectory's grid and b, and per interval the worst limit's index in ``limits.constraints``
+    #: (-1: none over 0), its joint (1-based) and s there; None where the check cannot be reused
+    reuse: Optional[tuple] = None
 
     def describe(self) -> str:
         return f"the sampled {self.kind} of joint {self.joint} was {self.worst:.4g}x its limit at s = {self.s:.4g}"
@@ -166,10 +170,75 @@ def _ratio(values: NDArray, lo, hi) -> tuple[NDArray[np.float64], NDArray[np.int
     return out, which
 
 
-def limit_excess(traj: "Trajectory") -> Excess:
+def limit_excess(traj: "Trajectory", previous: Optional[Excess] = None) -> Excess:
     """Sample `traj` inside every interval (:meth:`trajopt.Trajectory.check_samples`: 7 points and any
     knot inside, exact s(t)) and compare every limit's values there
-    (:meth:`trajopt.constraints.Constraint.sampled`) with its bounds."""
+    (:meth:`trajopt.constraints.Constraint.sampled`) with its bounds.
+
+    `previous`: the check of an earlier solve on the same path and limits whose grid the grid of
+    `traj` refines (the refinement rounds of :func:`trajopt.retime`): an interval with the same two
+    end points and the same b at both is the same piece of trajectory, so its result is taken over
+    and only the other intervals are sampled. The ratios are the same as a full check's; where two
+    intervals' worst values tie exactly, the one named may differ."""
+    from .trajectory import Trajectory
+
+    K = len(traj.s) - 1
+    if type(traj).check_samples is not Trajectory.check_samples:  # e.g. jerk-limited: its own samples
+        return _full_excess(traj)
+    todo = np.ones(K, dtype=bool)
+    ratio, kinds, joints, at = np.zeros(K), np.full(K, -1), np.ones(K, dtype=np.int64), np.zeros(K)
+    if previous is not None and previous.reuse is not None and previous.reuse[0] is traj.path:
+        _, s0, b0, r0, k0, j0, a0 = previous.reuse
+        i = np.clip(np.searchsorted(s0, traj.s), 0, len(s0) - 1)
+        kept = s0[i] == traj.s
+        same = kept[:-1] & kept[1:] & (i[1:] == i[:-1] + 1)
+        same &= (b0[i[:-1]] == traj.b[:-1]) & (b0[i[1:]] == traj.b[1:])
+        o = i[:-1][same]
+        ratio[same], kinds[same], joints[same], at[same] = r0[o], k0[o], j0[o], a0[o]
+        todo = ~same
+    if todo.any():
+        _check_intervals(traj, np.flatnonzero(todo), ratio, kinds, joints, at)
+    worst = (0.0, "velocity", 1, 0.0)
+    k = int(np.argmax(ratio)) if K else 0
+    if K and ratio[k] > 0 and kinds[k] >= 0:
+        worst = (float(ratio[k]), traj.limits.constraints[kinds[k]].name, int(joints[k]), float(at[k]))
+    return Excess(ratio, *worst, reuse=(traj.path, traj.s, traj.b, ratio, kinds, joints, at))
+
+
+def _check_intervals(traj: "Trajectory", ks: NDArray[np.int64], ratio, kinds, joints, at) -> None:
+    """Sample intervals `ks` of `traj` as :meth:`trajopt.Trajectory.check_samples` does and write, per
+    interval, the largest ratio, the index of its limit, its joint (1-based) and its s."""
+    s, K = traj.s, len(traj.s) - 1
+    ds = s[ks + 1] - s[ks]
+    inner = _inner_knots(s, traj.path.knots)
+    kin = np.clip(np.searchsorted(s, inner, side="right") - 1, 0, K - 1)
+    want = np.zeros(K, dtype=bool)
+    want[ks] = True
+    sel = want[kin]
+    sp = np.concatenate([(s[ks, None] + _CHECK_U[None, :] * ds[:, None]).ravel(), inner[sel]])
+    kk = np.concatenate([np.repeat(ks, len(_CHECK_U)), kin[sel]])
+    bs = np.maximum(traj.b[kk] + 2.0 * traj.a[kk] * (sp - s[kk]), 0.0)
+    ev = sample_evaluation(traj, sp, np.sqrt(bs), traj.a[kk])
+    best = np.zeros(sp.size)
+    code, jnt = np.full(sp.size, -1), np.ones(sp.size, dtype=np.int64)
+    for ci, c in enumerate(traj.limits.constraints):
+        if c.needs_dynamics and traj.inverse_dynamics is None:
+            continue
+        values, lo, hi = c.sampled(ev)
+        m, col = _ratio(values, lo, hi)
+        up = m > best
+        best[up], code[up], jnt[up] = m[up], ci, np.asarray(c.joints)[col[up]] + 1
+    r = np.zeros(K)
+    np.maximum.at(r, kk, best)
+    first = np.full(K, sp.size)
+    hit = np.flatnonzero(best == r[kk])
+    np.minimum.at(first, kk[hit], hit)
+    f = first[ks]
+    ratio[ks], kinds[ks], joints[ks], at[ks] = r[ks], code[f], jnt[f], sp[f]
+
+
+def _full_excess(traj: "Trajectory") -> Excess:
+    """The check of every interval at the trajectory's own samples (:meth:`check_samples`)."""
     sp, sd, sdd, sddd, kk = traj.check_samples()
     ev = sample_evaluation(traj, sp, sd, sdd, sddd)
     per_point = np.zeros(sp.size)

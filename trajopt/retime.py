@@ -253,9 +253,9 @@ def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, pd: PathDynamics
     MAX_REFINEMENTS rounds are done; notes it in grid_note. A refined grid keeps every point of the
     previous one, whose path data `pd` (q, q', q'', m, c, g) is reused: only the new points are evaluated."""
     first, total_time = len(s), traj.solve_time
-    reasons = []
+    reasons, ex = [], None
     for rounds in range(MAX_REFINEMENTS + 1):
-        ex = limit_excess(traj)
+        ex = limit_excess(traj, ex)
         bad = ex.ratio > 1.0 + 0.4 * tolerance
         if not bad.any() or rounds == MAX_REFINEMENTS:
             break
