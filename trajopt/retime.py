@@ -41,9 +41,6 @@ def _speed(name: str, v: float) -> float:
 def _check_rest(pd: PathDynamics, limits: Limits) -> None:
     """Raise if a row limit is violated at rest (s' = s'' = 0: its offset C alone, e.g. the gravity
     torque) at some grid point: no speed profile can meet it there."""
-    rows, _ = limits.rows(pd)
-    if rows is None or not np.any((rows.C > rows.hi) | (rows.C < rows.lo)):
-        return
     for c in limits.row_limits():
         if c.needs_dynamics and pd.m is None:
             continue
