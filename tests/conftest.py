@@ -15,6 +15,17 @@ from pathlib import Path
 # (NUMBA_NUM_THREADS). Set OMP_NUM_THREADS to override.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import signal  # noqa: E402
+
+# Ctrl-C as at a terminal: a suite started in the background of a non-interactive shell (`cmd &`)
+# inherits SIGINT ignored, and with it every command a test starts, so the tests of what Ctrl-C does
+# would see nothing happen. A handler set here is reset to the default in the commands the tests start.
+try:
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+except ValueError:  # not the main thread: leave it
+    pass
+
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
