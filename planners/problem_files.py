@@ -99,7 +99,7 @@ class ProblemSetWriter:
     skipped, appended to ``out/progress.jsonl``, whose first line is the set's identity (family, robot,
     seed, the files' hashes, placement, start mode). A folder holding the journal of the same identity
     is resumed (``done``: the indices already drawn); of another identity it is refused
-    (``ProblemSetError``). Otherwise any earlier set's problem files there are removed first.
+    (``ProblemSetError``). Otherwise any earlier set's problem files and manifest there are removed first.
     ``finish(asked)`` writes the manifest of problems ``0 .. asked-1`` (files, hash and skip reasons as
     ``write_problem_set`` gives them) and removes the journal; ``discard()`` removes what this writer
     made (used when no problem was valid).
@@ -127,6 +127,7 @@ class ProblemSetWriter:
             self.out.mkdir(parents=True, exist_ok=True)
             for old in self.out.glob("problem_*.yaml"):
                 old.unlink()
+            (self.out / "manifest.json").unlink(missing_ok=True)  # an earlier set's: not this unfinished one's
             with atomic_path(journal) as tmp, open(tmp, "w") as fh:
                 fh.write(json.dumps(self.identity, sort_keys=True) + "\n")
         self._journal = open(journal, "a")
