@@ -18,7 +18,7 @@ import numpy as np
 
 from envs import make_checker
 from envs.collision.costly import CostlyChecker, measure_cost
-from learning.compare import LAMBDA, classical_method, cvae_method, retrieval_method, run_methods
+from learning.compare import LAMBDA, classical_method, cvae_method, retrieval_method, run_methods, save_png
 from learning.problem_set_learning import check_held_out, is_blocked, uniform_hybrid
 
 #: The methods of the sweep, in table order.
@@ -112,14 +112,10 @@ def text_table(records: list[dict]) -> str:
 
 def plot(records: list[dict], path: str) -> str:
     """Median time to solution against the measured cost of a check, one panel per family (PNG, atomic)."""
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from cellio import atomic_path
 
     families = sorted({r["family"] for r in records})
     fig, axes = plt.subplots(1, len(families), figsize=(4.2 * len(families), 3.6), squeeze=False)
@@ -141,13 +137,7 @@ def plot(records: list[dict], path: str) -> str:
     axes[0][0].set_ylabel("median time to solution, s")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
-    finally:
-        plt.close(fig)
-    return path
+    return save_png(fig, path)
 
 
 __all__ = ["SWEEP_METHODS", "blocked_problems", "plot", "speedups", "sweep", "sweep_methods", "text_table"]

@@ -16,6 +16,7 @@ states). Their checks include the rollout's (its steps and the re-checks, in the
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -291,8 +292,6 @@ def to_json(rows: list[Row], problems: list[Problem], settings: dict) -> dict:
 
 def plot(rows: list[Row], path: str) -> str:
     """Success rate and planning-time box plot per method (PNG, written atomically)."""
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
@@ -309,10 +308,18 @@ def plot(rows: list[Row], path: str) -> str:
     for ax in (ax1, ax2):
         ax.tick_params(axis="x", rotation=30)
     fig.tight_layout()
+    return save_png(fig, path)
+
+
+def save_png(fig, path: str, dpi: int = 100) -> str:
+    """Write matplotlib figure ``fig`` as a PNG at ``path`` (its folder made if missing; the file
+    appears whole or not at all) and close the figure, also when writing fails; returns ``path``."""
+    import matplotlib.pyplot as plt
+
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     try:
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=100, format="png")
+            fig.savefig(tmp, dpi=dpi, format="png")
     finally:
         plt.close(fig)
     return path

@@ -119,6 +119,18 @@ def _prepare(path: Path, s: NDArray, limits: Limits, inverse_dynamics, batched, 
     return pd, pd_mid, d3, bmax
 
 
+def _intervals_and_jerk_limits(s: NDArray[np.float64], limits: Limits) -> tuple[int, list]:
+    """The grid's interval count K and the jerk limits of ``limits``; ValueError for a grid of fewer
+    than 4 points or a limit set without a jerk limit."""
+    K = len(s) - 1
+    if K < 3:
+        raise ValueError(f"jerk-limited retiming needs a grid of at least 4 points, got {K + 1}")
+    jerks = limits.of_order(3)
+    if not jerks:
+        raise ValueError("solve_jerk needs a jerk limit (trajopt.Limits(..., jerk=...))")
+    return K, jerks
+
+
 def solve_jerk_fast(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynamics: Optional[InverseDynamics],
                     batched: Optional[bool], b_ref: NDArray[np.float64], lower_bound: float, rtol: float = 1e-3,
                     pd=None) -> JerkResult:
@@ -128,12 +140,7 @@ def solve_jerk_fast(path: Path, s: NDArray[np.float64], limits: Limits, inverse_
     does not converge."""
     from .jerk_ipm import ipm_jerk
 
-    K = len(s) - 1
-    if K < 3:
-        raise ValueError(f"jerk-limited retiming needs a grid of at least 4 points, got {K + 1}")
-    jerks = limits.of_order(3)
-    if not jerks:
-        raise ValueError("solve_jerk needs a jerk limit (trajopt.Limits(..., jerk=...))")
+    _, jerks = _intervals_and_jerk_limits(s, limits)
     pd, pd_mid, d3, bmax = _prepare(path, s, limits, inverse_dynamics, batched, pd)
     rows, _ = limits.rows(pd)
     mrows, _ = limits.rows(pd_mid)
@@ -154,12 +161,7 @@ def solve_jerk(path: Path, s: NDArray[np.float64], limits: Limits, inverse_dynam
     Raises ValueError for a grid with fewer than 4 points or a limit set without a jerk limit, and
     RuntimeError when Clarabel fails.
     """
-    K = len(s) - 1
-    if K < 3:
-        raise ValueError(f"jerk-limited retiming needs a grid of at least 4 points, got {K + 1}")
-    jerks = limits.of_order(3)
-    if not jerks:
-        raise ValueError("solve_jerk needs a jerk limit (trajopt.Limits(..., jerk=...))")
+    K, jerks = _intervals_and_jerk_limits(s, limits)
     ds = np.diff(s)
     pd, pd_mid, d3, bmax = _prepare(path, s, limits, inverse_dynamics, batched, pd)
     B = float(np.median(b_ref[1:-1])) if np.any(b_ref[1:-1] > 0) else 1.0
