@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from envs import Robot
-from envs.collision.fast import FastChecker, kernels
+from envs.collision.fast import FastChecker, kernels, sweep
 from planners.mbm_problems import read_folder
 
 DENSE = math.radians(0.2)
@@ -46,6 +46,24 @@ def test_swept_motions_decide_as_checking_every_state(which, panda, rng):
     np.testing.assert_array_equal(swept, every)
     assert checker.checks - before < every_states / 2  # the skipped states were proven, not checked
 
+
+
+@pytest.mark.parametrize("which", ["irb140", "panda"])
+def test_a_path_swept_with_shared_vertices_decides_as_checking_every_state(which, panda, rng):
+    checker = FastChecker("irb140", "clouded") if which == "irb140" else panda
+    lo, hi = checker.robot.lower, checker.robot.upper
+    P = rng.uniform(lo, hi, size=checker.robot.dof) + np.cumsum(rng.normal(scale=0.08, size=(120, checker.robot.dof)),
+                                                                  axis=0)  # a random walk
+    P[60:62, 1] = hi[1] + 0.01  # two vertices past a joint limit
+    A, B = P[:-1], P[1:]
+    steps = np.maximum(1, np.ceil(np.abs(B - A).max(axis=1) / DENSE)).astype(np.int64)
+    every = np.empty(len(A), dtype=bool)
+    kernels.check_motions(A, B, steps, every, *checker._args)
+    separate = np.empty(len(A), dtype=bool)
+    sweep.sweep_motions(A, B, steps, separate, sweep.SKIP_CAP, checker._reach, *checker._args)
+    assert 10 < every.sum() < len(A) - 10 and (~((P >= lo) & (P <= hi)).all(axis=1)).any()
+    np.testing.assert_array_equal(checker.motions_valid(A, B, steps), every)  # the path: sweep.sweep_path
+    np.testing.assert_array_equal(separate, every)
 
 def test_reach_bounds_how_far_a_joint_motion_moves_any_point(panda, rng):
     g, reach = panda._rg, panda._reach

@@ -235,13 +235,17 @@ class FastChecker:
         re-check's 0.2 degrees) are swept from both ends, each checked state's clearance proving the
         next ones valid without checking them (``envs.collision.fast.sweep``; ``checks`` counts only
         the states checked: about a sixteenth on the thesis' paths); others, and every motion of a
-        robot with a prismatic joint, are checked raked as ``motion_valid`` checks. No input checks:
+        robot with a prismatic joint, are checked raked as ``motion_valid`` checks. Motions that form a path
+        (``A[j + 1] == B[j]``) check each shared vertex once (``sweep.sweep_path``). No input checks:
         for the planners' dense re-check and simplification (``planners.batch_checks``)."""
         A, B = np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(B, dtype=float)
         out = np.empty(len(A), dtype=np.bool_)
         steps = np.ascontiguousarray(steps, dtype=np.int64)
         if self._reach is None:
             self.checks += kernels.check_motions(A, B, steps, out, *self._args)
+        elif len(A) > 1 and np.array_equal(A[1:], B[:-1]):  # a path: each vertex checked once for both its segments
+            self.checks += sweep.sweep_path(np.concatenate([A, B[-1:]]), steps, out, sweep.SKIP_CAP, self._reach,
+                                            *self._args)
         else:
             self.checks += sweep.sweep_motions(A, B, steps, out, sweep.SKIP_CAP, self._reach, *self._args)
         return out

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from envs.collision.fast.kernels import raked_motion, scratch
+from envs.collision.fast.kernels import VALID, check, scratch
 
 
 @njit(cache=True)
@@ -30,9 +30,35 @@ def _edge_steps(a, b, resolution):
 
 
 @njit(cache=True)
+def _interior_valid(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
+                    srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q):
+    """Whether the states a + (b - a) k / steps, 0 < k < steps, are valid, checked in
+    ``kernels.raked_motion``'s order (its ends are the caller's); returns (valid, states checked)."""
+    count = 0
+    stride = 1
+    while stride * 2 < steps:
+        stride *= 2
+    while stride >= 1:
+        for kk in range(stride, steps, 2 * stride):
+            for i in range(a.shape[0]):
+                q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
+            count += 1
+            if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                     scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+                return False, count
+        stride //= 2
+    return True, count
+
+
+@njit(cache=True)
 def smooth_bspline(P, resolution, max_steps, min_change, dh, lower, upper, link, kind, radius, local, dims, bound,
                    pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
-    """The path ``P`` ((N, n) rad, valid edges) smoothed: (the new (N', n) array, states checked)."""
+    """The path ``P`` ((N, n) rad, valid edges) smoothed: (the new (N', n) array, states checked).
+
+    Each edge's states are checked as ``kernels.raked_motion`` checks them, but a state shared by two
+    edges is checked once: the moved state ends one new edge and starts the next, and a pass's
+    midpoint P[i + 1] ends the edge of state i and starts that of state i + 2 (``known``: 0 not yet
+    checked, 1 valid, -1 invalid, per state of the pass)."""
     n = P.shape[1]
     P = P.copy()
     if P.shape[0] < 3:
@@ -52,6 +78,7 @@ def smooth_bspline(P, resolution, max_steps, min_change, dh, lower, upper, link,
         P = Q
         if P.shape[0] - 1 <= 2:
             break
+        known = np.zeros(P.shape[0], dtype=np.int8)
         moved = False
         for i in range(2, P.shape[0] - 1, 2):
             change = 0.0
@@ -62,15 +89,33 @@ def smooth_bspline(P, resolution, max_steps, min_change, dh, lower, upper, link,
                 change += (P[i, j] - new[j]) ** 2
             if not math.sqrt(change) > min_change:
                 continue
-            ok, count = raked_motion(P[i - 1], new, _edge_steps(P[i - 1], new, resolution), dh, lower, upper, link,
-                                     kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
-                                     vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q)
-            total += count
+            ok = True
+            for end in (i - 1, -1, i + 1):
+                if end < 0:
+                    total += 1
+                    ok = check(new, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
+                               srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep,
+                               box) == VALID
+                    if ok:
+                        ok, count = _interior_valid(P[i - 1], new, _edge_steps(P[i - 1], new, resolution), dh, lower,
+                                                    upper, link, kind, radius, local, dims, bound, pairs, skind,
+                                                    sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi,
+                                                    margin, L, C, R, W, keep, box, q)
+                        total += count
+                else:
+                    if known[end] == 0:
+                        total += 1
+                        known[end] = 1 if check(P[end], dh, lower, upper, link, kind, radius, local, dims, bound,
+                                                pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts,
+                                                slo, shi, margin, L, C, R, W, keep, box) == VALID else -1
+                    ok = known[end] == 1
+                if not ok:
+                    break
             if not ok:
                 continue
-            ok, count = raked_motion(new, P[i + 1], _edge_steps(new, P[i + 1], resolution), dh, lower, upper, link,
-                                     kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
-                                     vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q)
+            ok, count = _interior_valid(new, P[i + 1], _edge_steps(new, P[i + 1], resolution), dh, lower, upper, link,
+                                        kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
+                                        vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q)
             total += count
             if ok:
                 P[i] = new

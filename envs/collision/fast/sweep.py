@@ -182,10 +182,20 @@ def sweep_motion(a, b, steps, cap, reach, rate, prate, dh, lower, upper, link, k
         return raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind,
                             sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep,
                             box, q)
-    front, back = 0, steps
+    return _sweep_between(a, b, steps, 0, steps, cap, cap, cap, rate, prate, dh, lower, upper, link, kind, radius,
+                          local, dims, bound, pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo,
+                          shi, margin, L, C, R, W, keep, box, q)
+
+
+@njit(cache=True)
+def _sweep_between(a, b, steps, front, back, reach_front, reach_back, cap, rate, prate, dh, lower, upper, link, kind,
+                   radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts,
+                   slo, shi, margin, L, C, R, W, keep, box, q):
+    """``sweep_motion``'s loop over the states ``front``..``back`` of a -> b not yet decided (the others
+    valid), asking at most ``reach_front``/``reach_back`` skips from each end. Returns (valid, states
+    checked)."""
     count = 0
     from_front = True
-    reach_front = reach_back = cap
     while front <= back:
         k = front if from_front else back
         _in_limits(a, b, k, steps, lower, upper, q)
@@ -222,6 +232,75 @@ def sweep_motions(A, B, steps, out, cap, reach, dh, lower, upper, link, kind, ra
         valid, count = sweep_motion(A[j], B[j], steps[j], cap, reach, rate, prate, dh, lower, upper, link, kind, radius,
                                     local, dims, bound, pairs, skind, sradius, srot, scenter, sdims, vstart, vcount,
                                     verts, slo, shi, margin, L, C, R, W, keep, box, q)
+        out[j] = valid
+        total += count
+    return total
+
+
+@njit(cache=True)
+def _skipped_in_limits(a, b, k, m, direction, steps, lower, upper, q):
+    """Whether the states k + direction * j, j = 1..m, of a -> b in ``steps`` steps are within limits."""
+    for j in range(1, m + 1):
+        if not _in_limits(a, b, k + direction * j, steps, lower, upper, q):
+            return False
+    return True
+
+
+@njit(cache=True)
+def sweep_path(P, steps, out, cap, reach, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+               skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin):
+    """``sweep_motions`` over the segments ``P[j] -> P[j + 1]`` of a path ((N, n) rad; ``steps`` (N - 1,),
+    ``out`` (N - 1,) bool), each vertex checked once for the two segments it ends: its clearance
+    proves states of both, against the larger of their two rates (each skipped state moves no more
+    than that from the vertex). The same verdicts as ``sweep_motions`` on the segments; a segment
+    raked there is raked here. Returns the number of states checked."""
+    N, n, S, K = P.shape[0], P.shape[1], link.shape[0], pairs.shape[0]
+    L, C, R, W, keep, box = scratch(n, S)
+    rates, prates = np.empty((max(N - 1, 0), S)), np.empty((max(N - 1, 0), K))
+    swept = np.zeros(max(N - 1, 0), dtype=np.bool_)
+    for j in range(N - 1):
+        motion_rates(P[j], P[j + 1], steps[j], reach, link, pairs, rates[j], prates[j])
+        swept[j] = rates[j].max() <= SWEEP_MAX_STEP
+    rate, prate, q = np.empty(S), np.empty(K), np.empty(n)
+    free = np.zeros(N)  # per vertex: -1 invalid, else the states proven valid on either side
+    total = 0
+    for v in range(N):
+        left, right = v > 0 and swept[v - 1], v < N - 1 and swept[v]
+        if not (left or right):
+            continue
+        rate[:] = 0.0
+        prate[:] = 0.0
+        ask = 0
+        for j in (v - 1, v):
+            if (j == v - 1 and left) or (j == v and right):
+                rate[:] = np.maximum(rate, rates[j])
+                prate[:] = np.maximum(prate, prates[j])
+                ask = max(ask, min(cap, steps[j]))
+        total += 1
+        free[v] = free_steps(P[v], ask, rate, prate, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                             skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                             L, C, R, W, keep, box)
+    for j in range(N - 1):
+        a, b, k = P[j], P[j + 1], steps[j]
+        if not swept[j]:
+            valid, count = raked_motion(a, b, k, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                                        skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                                        L, C, R, W, keep, box, q)
+            out[j] = valid
+            total += count
+            continue
+        if free[j] < 0.0 or free[j + 1] < 0.0:
+            out[j] = False
+            continue
+        m0, m1 = min(int(free[j]), k), min(int(free[j + 1]), k)
+        if not (_skipped_in_limits(a, b, 0, m0, 1, k, lower, upper, q)
+                and _skipped_in_limits(a, b, k, m1, -1, k, lower, upper, q)):
+            out[j] = False
+            continue
+        valid, count = _sweep_between(a, b, k, 1 + m0, k - 1 - m1, min(cap, 2 * m0 + GROW), min(cap, 2 * m1 + GROW),
+                                      cap, rates[j], prates[j], dh, lower, upper, link, kind, radius, local, dims,
+                                      bound, pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo,
+                                      shi, margin, L, C, R, W, keep, box, q)
         out[j] = valid
         total += count
     return total
