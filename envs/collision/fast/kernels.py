@@ -374,9 +374,6 @@ def raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims,
                  L, C, R, W, keep, box, q):
     """``check_motion`` with the caller's scratch arrays (``scratch``, and ``q`` (n,))."""
     count = 0
-    stride = 1
-    while stride * 2 < steps:
-        stride *= 2
     for end in range(2):
         kk = 0 if end == 0 else steps
         for i in range(a.shape[0]):
@@ -385,6 +382,23 @@ def raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims,
         if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
                  scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
             return False, count
+    valid, inner = raked_interior(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind,
+                                  sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W,
+                                  keep, box, q)
+    return valid, count + inner
+
+
+@njit(cache=True)
+def raked_interior(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                   skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                   L, C, R, W, keep, box, q):
+    """Whether the states a + (b - a) k / steps, 0 < k < steps, are valid, checked raked (every
+    largest-power-of-two stride first, then the halves between): ``raked_motion`` after its ends.
+    Returns (valid, states checked)."""
+    count = 0
+    stride = 1
+    while stride * 2 < steps:
+        stride *= 2
     while stride >= 1:
         for kk in range(stride, steps, 2 * stride):
             for i in range(a.shape[0]):

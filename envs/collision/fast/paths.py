@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from envs.collision.fast.kernels import VALID, check, scratch
+from envs.collision.fast.kernels import VALID, check, raked_interior, scratch
 
 
 @njit(cache=True)
@@ -27,27 +27,6 @@ def _edge_steps(a, b, resolution):
         d = b[i] - a[i]
         total += d * d
     return max(1, int(math.ceil(math.sqrt(total) / resolution)))
-
-
-@njit(cache=True)
-def _interior_valid(a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
-                    srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q):
-    """Whether the states a + (b - a) k / steps, 0 < k < steps, are valid, checked in
-    ``kernels.raked_motion``'s order (its ends are the caller's); returns (valid, states checked)."""
-    count = 0
-    stride = 1
-    while stride * 2 < steps:
-        stride *= 2
-    while stride >= 1:
-        for kk in range(stride, steps, 2 * stride):
-            for i in range(a.shape[0]):
-                q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
-            count += 1
-            if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
-                     scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
-                return False, count
-        stride //= 2
-    return True, count
 
 
 @njit(cache=True)
@@ -97,10 +76,10 @@ def smooth_bspline(P, resolution, max_steps, min_change, dh, lower, upper, link,
                                srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep,
                                box) == VALID
                     if ok:
-                        ok, count = _interior_valid(P[i - 1], new, _edge_steps(P[i - 1], new, resolution), dh, lower,
-                                                    upper, link, kind, radius, local, dims, bound, pairs, skind,
-                                                    sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi,
-                                                    margin, L, C, R, W, keep, box, q)
+                        ok, count = raked_interior(P[i - 1], new, _edge_steps(P[i - 1], new, resolution), dh, lower,
+                                                   upper, link, kind, radius, local, dims, bound, pairs, skind,
+                                                   sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi,
+                                                   margin, L, C, R, W, keep, box, q)
                         total += count
                 else:
                     if known[end] == 0:
@@ -113,9 +92,9 @@ def smooth_bspline(P, resolution, max_steps, min_change, dh, lower, upper, link,
                     break
             if not ok:
                 continue
-            ok, count = _interior_valid(new, P[i + 1], _edge_steps(new, P[i + 1], resolution), dh, lower, upper, link,
-                                        kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
-                                        vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q)
+            ok, count = raked_interior(new, P[i + 1], _edge_steps(new, P[i + 1], resolution), dh, lower, upper, link,
+                                       kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
+                                       vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q)
             total += count
             if ok:
                 P[i] = new
