@@ -41,6 +41,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("evaluate-policy", "evaluate_policy", "evaluate a trained policy on held-out seeds (JSON)"),
     ("compare", "compare", "learned against classical planning on held-out problems"),
     ("rollout-control", "rollout_control", "what a policy's rollout does on held-out problems, against controls"),
+    ("race", "race", "a from-anywhere policy against planning on the same held-out position-goal queries"),
     ("survey-placements", "survey_placements", "valid problems of a MotionBenchMaker family per robot placement"),
     ("render-problem-sets", "render_problem_sets", "pictures of the MotionBenchMaker families with the robot"),
     ("compare-models", "compare_models", "two collision models of one robot (the Panda's meshes, VAMP's spheres) on MBM problems"),
