@@ -111,11 +111,11 @@ def test_rollout_control_writes_the_three_rollouts_and_refuses_a_missing_policy(
 
 
 def test_the_race_answers_position_queries_with_densely_valid_motions_that_end_at_the_goal(position_policy, robot):
-    """The race's three methods on held-out position-goal queries in the benchmark cell: every motion
+    """The race's three methods on a held-out position-goal query in the benchmark cell: every motion
     starts at the query's start, passes PyBullet's dense re-check, and ends at the goal position (the
-    policy within its 5 cm, the planners to within a millimetre); every solved outcome was verified."""
+    policy within its 5 cm, the planners to within a millimetre); the measured outcomes say so too."""
     from learning.policy import Policy
-    from learning.race import METHODS, race, race_env, race_query
+    from learning.race import METHODS, measure, race_env, race_query
 
     policy = Policy(position_policy, robot)
     env = race_env(policy, "benchmark")
@@ -124,21 +124,32 @@ def test_the_race_answers_position_queries_with_densely_valid_motions_that_end_a
         start = env.unwrapped.configuration
         goal = robot.fk(env.unwrapped.goal_configuration)[:3, 3]
         answers = race_query(policy, env, obs, 0, 1.0, 1)
-        scene = env.unwrapped.world.scene
+        with World(robot, env.unwrapped.world.scene) as world:
+            outcomes = {m: measure(m, 0, answers[m], goal, world, env.unwrapped.world) for m in METHODS}
+            for method, (path, seconds, _) in answers.items():
+                assert outcomes[method].solved == (path is not None) and seconds > 0
+                if path is None:
+                    continue
+                assert np.array_equal(path[0], start)
+                assert all(world.motion_valid(a, b, DENSE) for a, b in zip(path[:-1], path[1:])), method
+                gap = np.linalg.norm(robot.fk(path[-1])[:3, 3] - goal)
+                assert gap < (0.05 if method == "policy alone" else 1e-3), (method, gap)
+                assert outcomes[method].goal_error == pytest.approx(gap) and outcomes[method].length > 0
     finally:
         env.close()
-    assert set(answers) == set(METHODS) and answers["RRTConnect"][0] is not None
-    with World(robot, scene) as world:
-        for method, (path, seconds, _) in answers.items():
-            if path is None:
-                continue
-            assert seconds > 0 and np.array_equal(path[0], start)
-            assert all(world.motion_valid(a, b, DENSE) for a, b in zip(path[:-1], path[1:])), method
-            gap = np.linalg.norm(robot.fk(path[-1])[:3, 3] - goal)
-            assert gap < (0.05 if method == "policy alone" else 1e-3), (method, gap)
-    rows, queries = race(policy, "benchmark", 1, 2_000_000, 1.0)
-    assert [r.method for r in rows] == list(METHODS) and len(queries) == 1
-    assert queries[0]["start"] == start.tolist()  # the same query as above, drawn by its seed
-    for row in rows:
-        assert row.queries == 1 and all(o.verified for o in row.outcomes if o.solved)
-        assert all(o.length > 0 and o.duration > 0 for o in row.outcomes if o.retimed)
+    assert outcomes["RRTConnect"].solved and outcomes["RRTConnect"].retimed
+    assert outcomes["RRTConnect"].duration > 0
+
+
+def test_cellplan_race_writes_the_three_rows_on_the_seeded_queries(position_policy, tmp_path):
+    import json
+
+    from cellplan.commands.race import main
+
+    out = tmp_path / "race.json"
+    assert main(["--policy", str(position_policy), "--cells", "benchmark", "--queries", "1", "--time", "0.5",
+                 "--json", str(out), "--quiet"]) == 0
+    data = json.loads(out.read_text())
+    assert [r["method"] for r in data["rows"]] == ["policy alone", "policy+RRTConnect", "RRTConnect"]
+    assert data["queries"][0]["seed"] == 2_000_000 and data["rows"][2]["success"] == 1.0
+    assert all(o["verified"] for r in data["rows"] for o in r["outcomes"] if o["solved"])
