@@ -151,9 +151,9 @@ def _planned(world, start: np.ndarray, goal_q: np.ndarray | None, time_limit: fl
     return (result.path if result.solved else None), ("" if result.solved else f"RRTConnect: {result.status}")
 
 
-def race_query(policy: Policy, env, obs, index: int, time_limit: float, seed: int) -> dict[str, tuple]:
-    """The three methods on the query ``env`` was just reset to (observation ``obs``): method ->
-    (path (N, 6) or None, seconds, note)."""
+def race_query(policy: Policy, env, obs, time_limit: float, seed: int) -> dict[str, tuple]:
+    """The three methods on the query ``env`` was just reset to (observation ``obs``), ``time_limit`` s of
+    planning each, OMPL seed ``seed``: method -> (path (N, 6) rad or None, seconds, note)."""
     world, robot = env.unwrapped.world, env.unwrapped.robot
     start = env.unwrapped.configuration
     goal = np.asarray(env.unwrapped.task.desired_goal(env.unwrapped.goal_configuration), float)
@@ -194,6 +194,8 @@ def measure(method: str, index: int, answer: tuple, goal: np.ndarray, verifier, 
     if path is None:
         return Outcome(method, index, False, seconds, note=note)
     verified = bool(np.all(segments_valid(verifier, path, VERIFY_RESOLUTION)))
+    if not verified:
+        note = "; ".join(filter(None, [note, "PyBullet's dense re-check rejected the motion"]))
     error = float(np.linalg.norm(world.robot.fk(path[-1])[:3, 3] - goal))
     duration, retimed = math.nan, False
     try:
@@ -246,7 +248,7 @@ def race(policy: Policy, cells: str, queries: int, seed: int, time_limit: float,
             obs, _ = env.reset(seed=seed - 1)  # a warm-up query, not recorded: the compiled kernels' first calls
             goal = np.asarray(env.unwrapped.task.desired_goal(env.unwrapped.goal_configuration), float)
             verifier.set_scene(env.unwrapped.world.scene)
-            for method, answer in race_query(policy, env, obs, -1, time_limit, 0).items():
+            for method, answer in race_query(policy, env, obs, time_limit, 0).items():
                 measure(method, -1, answer, goal, verifier, env.unwrapped.world)
             for i in tqdm(range(queries), desc="race", unit="query", disable=not progress, file=sys.stderr):
                 obs, _ = env.reset(seed=seed + i)
@@ -256,7 +258,7 @@ def race(policy: Policy, cells: str, queries: int, seed: int, time_limit: float,
                 goal = np.asarray(env.unwrapped.task.desired_goal(env.unwrapped.goal_configuration), float)
                 drawn.append({"seed": seed + i, "scene": world.scene.name, "start": env.unwrapped.configuration.tolist(),
                               "goal_position": goal.tolist()})
-                for method, answer in race_query(policy, env, obs, i, time_limit, i + 1).items():
+                for method, answer in race_query(policy, env, obs, time_limit, i + 1).items():
                     outcomes[method].append(measure(method, i, answer, goal, verifier, world))
     finally:
         env.close()

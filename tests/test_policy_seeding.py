@@ -123,7 +123,7 @@ def test_the_race_answers_position_queries_with_densely_valid_motions_that_end_a
         obs, _ = env.reset(seed=2_000_000)
         start = env.unwrapped.configuration
         goal = robot.fk(env.unwrapped.goal_configuration)[:3, 3]
-        answers = race_query(policy, env, obs, 0, 1.0, 1)
+        answers = race_query(policy, env, obs, 1.0, 1)
         with World(robot, env.unwrapped.world.scene) as world:
             outcomes = {m: measure(m, 0, answers[m], goal, world, env.unwrapped.world) for m in METHODS}
             for method, (path, seconds, _) in answers.items():
