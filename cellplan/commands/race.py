@@ -52,10 +52,11 @@ def main(argv: list[str] | None = None) -> int:
         fail(str(exc))
     print(table(rows))
     h = head_to_head(rows)
-    print(f"both the policy and RRTConnect solved {h['both_solved']}: the policy faster in {h['faster']:.0%}, "
-          f"shorter in joint space in {h['shorter']:.0%}; both retimed {h['both_retimed']}: the policy's trajectory "
-          f"quicker in {h['quicker_trajectory']:.0%}; "
-          f"only the policy solved {h['only_policy alone']}, only RRTConnect {h['only_RRTConnect']}")
+    if h["both_solved"]:
+        print(f"both the policy and RRTConnect solved {h['both_solved']}: the policy faster in {h['faster']:.0%}, "
+              f"shorter in joint space in {h['shorter']:.0%}; both retimed {h['both_retimed']}"
+              + (f": the policy's trajectory quicker in {h['quicker_trajectory']:.0%}" if h["both_retimed"] else ""))
+    print(f"only the policy solved {h['only_policy alone']}, only RRTConnect {h['only_RRTConnect']}")
     write_json(args.json, to_json(rows, queries, vars(args)))
     print(f"wrote {args.json}")
     return 0
