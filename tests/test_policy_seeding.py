@@ -108,3 +108,48 @@ def test_rollout_control_writes_the_three_rollouts_and_refuses_a_missing_policy(
                               str(tmp_path / "x.json")], capture_output=True, text=True, timeout=600)
     assert missing.returncode == 1 and "does not exist" in missing.stderr and "Traceback" not in missing.stderr
     assert not (tmp_path / "x.json").exists()
+
+
+def test_the_race_answers_position_queries_with_densely_valid_motions_that_end_at_the_goal(position_policy, robot):
+    """The race's three methods on a held-out position-goal query in the benchmark cell: every motion
+    starts at the query's start, passes PyBullet's dense re-check, and ends at the goal position (the
+    policy within its 5 cm, the planners to within a millimetre); the measured outcomes say so too."""
+    from learning.policy import Policy
+    from learning.race import METHODS, measure, race_env, race_query
+
+    policy = Policy(position_policy, robot)
+    env = race_env(policy, "benchmark")
+    try:
+        obs, _ = env.reset(seed=2_000_000)
+        start = env.unwrapped.configuration
+        goal = robot.fk(env.unwrapped.goal_configuration)[:3, 3]
+        answers = race_query(policy, env, obs, 1.0, 1)
+        with World(robot, env.unwrapped.world.scene) as world:
+            outcomes = {m: measure(m, 0, answers[m], goal, world, env.unwrapped.world) for m in METHODS}
+            for method, (path, seconds, _) in answers.items():
+                assert outcomes[method].solved == (path is not None) and seconds > 0
+                if path is None:
+                    continue
+                assert np.array_equal(path[0], start)
+                assert all(world.motion_valid(a, b, DENSE) for a, b in zip(path[:-1], path[1:])), method
+                gap = np.linalg.norm(robot.fk(path[-1])[:3, 3] - goal)
+                assert gap < (0.05 if method == "policy alone" else 1e-3), (method, gap)
+                assert outcomes[method].goal_error == pytest.approx(gap) and outcomes[method].length > 0
+    finally:
+        env.close()
+    assert outcomes["RRTConnect"].solved and outcomes["RRTConnect"].retimed
+    assert outcomes["RRTConnect"].duration > 0
+
+
+def test_cellplan_race_writes_the_three_rows_on_the_seeded_queries(position_policy, tmp_path):
+    import json
+
+    from cellplan.commands.race import main
+
+    out = tmp_path / "race.json"
+    assert main(["--policy", str(position_policy), "--cells", "benchmark", "--queries", "1", "--time", "0.5",
+                 "--json", str(out), "--quiet"]) == 0
+    data = json.loads(out.read_text())
+    assert [r["method"] for r in data["rows"]] == ["policy alone", "policy+RRTConnect", "RRTConnect"]
+    assert data["queries"][0]["seed"] == 2_000_000 and data["rows"][2]["success"] == 1.0
+    assert all(o["verified"] for r in data["rows"] for o in r["outcomes"] if o["solved"])
