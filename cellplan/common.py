@@ -181,3 +181,27 @@ def progress_line(label: str, seconds: float | None, enabled: bool = True, every
             thread.join()
         bar.n = elapsed()
         bar.close()
+
+
+# ------------------------------------------------------------------------ labelling of problem sets
+def add_labelling_arguments(parser) -> None:
+    """--label-planner, --label-time, --label-seeds: how blocked training problems are labelled
+    (``learning.problem_set_learning.Labelling``)."""
+    parser.add_argument("--label-planner", default="RRTConnect", metavar="PLANNER",
+                        help="planner that labels the blocked training problems (RRTConnect, BITstar, ...; default RRTConnect)")
+    parser.add_argument("--label-time", type=float, default=2.0, metavar="S", help="seconds per labelling run (default 2)")
+    parser.add_argument("--label-seeds", type=int, default=1, metavar="K",
+                        help="labelling runs per problem, seeds 0..K-1, until one solves it (default 1)")
+
+
+def labelling_or_fail(args):
+    """The ``Labelling`` of --label-planner/--label-time/--label-seeds, or one sentence and exit 1."""
+    from learning.problems import Labelling
+    from planners import PLANNERS
+
+    if args.label_planner not in PLANNERS:
+        fail(f"--label-planner {args.label_planner!r} is not a planner; choose one of {', '.join(PLANNERS)}")
+    try:
+        return Labelling(args.label_planner, args.label_time, args.label_seeds)
+    except ValueError as exc:
+        fail(f"--label-time/--label-seeds: {exc}")

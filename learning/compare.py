@@ -121,6 +121,7 @@ def retrieval_method(library, k: int = 4) -> Method:
         sampler = RetrievalSampler(library, world.robot, problem.start, problem.goal, world.scene, k=k, seed=seed)
         return plan(world, problem.start, problem.goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
                     sampler=sampler), ("straight segment free, nothing retrieved" if sampler.retrieved is None
+                                       else "no experience within the gate: plain RRTConnect" if sampler.gated
                                        else f"retrieved experiences {sampler.retrieved.tolist()}")
 
     return run

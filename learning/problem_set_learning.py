@@ -14,6 +14,7 @@ pedestal, and 1.4 m above it).
 
 from __future__ import annotations
 
+import hashlib
 import os
 import time
 from dataclasses import asdict
@@ -25,9 +26,9 @@ from tqdm import tqdm
 from learning.compare import CLASSICAL, LAMBDA, Row, cvae_method, methods, retrieval_method, run_methods, summarise
 from learning.cvae import LearnedSampler
 from learning.dataset import FORMAT as DATASET_FORMAT
-from learning.dataset import DatasetError, _atomic_json, _atomic_save, _read_manifest, dataset_hash, iter_problems
+from learning.dataset import Dataset, DatasetError, _atomic_json, _atomic_save, _read_manifest, dataset_hash, iter_problems
 from learning.encoding import GridSpec, object_pose_features, occupancy
-from learning.problems import LABEL_PLANNER, LABEL_TIME
+from learning.problems import LABEL_PLANNER, LABEL_TIME, Labelling
 from learning.retrieval import ExperienceLibrary, build_library, fit
 from planners import plan
 from planners.ompl_setup import DEFAULT_RESOLUTION
@@ -74,9 +75,12 @@ def set_seed_range(problem_set: ProblemSet, count: int | None = None) -> tuple[i
 
 def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, count: int | None = None,
                      planner: str = LABEL_PLANNER, time_limit: float = LABEL_TIME, grid: GridSpec = SET_GRID,
-                     object_poses: bool = False, blocked_only: bool = True, progress: bool = True) -> Path:
-    """Label the first ``count`` problems of ``problem_set`` with ``planner`` (``time_limit`` s each)
-    into a dataset folder ``out`` (``learning.dataset``'s layout, so ``load_dataset`` reads it). With
+                     object_poses: bool = False, blocked_only: bool = True, progress: bool = True,
+                     seeds: int = 1) -> Path:
+    """Label the first ``count`` problems of ``problem_set`` with ``planner`` (up to ``seeds`` runs of
+    ``time_limit`` s each, planner seeds ``scene seed + k``, until one solves it) into a dataset folder
+    ``out`` (``learning.dataset``'s layout, so ``load_dataset`` reads it); the manifest's
+    ``unlabelled`` lists the blocked problems no run solved (count, indices, problem files). With
     ``object_poses`` each problem also records the poses of the family's objects (every object of the
     first problem's scene but the floor and pedestal; ``learning.encoding.object_pose_features``), and
     a sampler trained on it reads them beside the grid. With ``blocked_only`` (default) only problems
@@ -97,7 +101,7 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
         "config": {"family": problem_set.family, "problems": len(chosen), "seed": int(problem_set.manifest["seed"]),
                    "queries": "problem-set", "planner": planner, "time_limit": time_limit,
                    "robot": problem_set.manifest["robot"], "grid": grid.to_dict(), "object_names": names,
-                   "blocked_only": blocked_only},
+                   "blocked_only": blocked_only, "seeds": seeds},
         "train_scene_seeds": list(set_seed_range(problem_set, count)),
         "problem_set": {"folder": str(problem_set.folder), "hash": problem_set.manifest["hash"]},
     }
@@ -110,9 +114,11 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
         checker.set_scene(problem.scene)
         seed = set_scene_seed(problem.seed, problem.index)
         ok, result = False, None
-        if blocked[k]:
-            result = plan(checker, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed)
+        for run in range(seeds if blocked[k] else 0):
+            result = plan(checker, problem.start, problem.goal, planner=planner, time_limit=time_limit, seed=seed + run)
             ok = bool(result.solved and result.exact)
+            if ok:
+                break
         _atomic_save(out / "problems" / f"p{k:06d}.npz", {
             "index": k, "scene_seed": seed, "found": blocked[k], "solved": ok, "exact": bool(result and result.exact),
             "start": problem.start, "goal": problem.goal, "path": np.asarray(result.path) if ok else np.zeros((0, len(problem.start))),
@@ -120,10 +126,53 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
             "occupancy": occupancy(problem.scene, grid).astype(np.uint8),
             **({"object_features": object_pose_features(problem.scene, names)} if names else {}),
         })
-    solved = sum(1 for r in iter_problems(out) if r["solved"])
+    records = list(iter_problems(out))
+    solved = sum(1 for r in records if r["solved"])
+    missed = [int(r["index"]) for r in records if bool(r["found"]) and not bool(r["solved"])]
+    unlabelled = {"count": len(missed), "blocked": sum(blocked), "indices": missed,
+                  "files": [chosen[k].source for k in missed]}
     _atomic_json(out / "dataset.json", {**manifest, "complete": True, "hash": dataset_hash(out), "solved": solved,
-                                         "seconds": time.perf_counter() - started})
+                                         "unlabelled": unlabelled, "seconds": time.perf_counter() - started})
     return out
+
+
+def labelling_report(dataset: str | os.PathLike) -> str:
+    """One line on what a ``make_set_dataset`` folder labelled and what it could not: the blocked
+    problems no labelling run solved, by index (the first ten), and how to give them more."""
+    manifest = _read_manifest(Path(dataset))
+    config, missed = manifest["config"], manifest.get("unlabelled", {"count": 0, "indices": [], "blocked": 0})
+    runs = f"{config['planner']}, {config.get('seeds', 1)} x {config['time_limit']:g} s"
+    line = (f"labelled {manifest.get('solved', 0)} of {missed.get('blocked', 0)} blocked problems of "
+            f"{config['family']} ({runs}, {manifest.get('seconds', 0.0):.1f} s)")
+    if missed["count"]:
+        shown = ", ".join(str(i) for i in missed["indices"][:10]) + (", ..." if missed["count"] > 10 else "")
+        line += (f"; {missed['count']} could not be labelled (problems {shown}; listed in {Path(dataset) / 'dataset.json'}; "
+                 "try a longer --label-time, --label-seeds or --label-planner BITstar)")
+    return line
+
+
+def merge_datasets(datasets: list[Dataset]) -> Dataset:
+    """Several problem-set datasets (of different families, the same grid, no object poses) as one to
+    train on: their solved problems side by side; the manifest's family is theirs joined by "+",
+    its hash one of their hashes, its scene-seed range spans theirs."""
+    if len(datasets) == 1:
+        return datasets[0]
+    configs = [d.manifest["config"] for d in datasets]
+    if any(c["grid"] != configs[0]["grid"] or c.get("object_names") for c in configs):
+        raise ValueError("datasets of several families must share the grid and carry no object poses "
+                         "(their objects differ): label them without --object-poses")
+    if len({c["robot"] for c in configs}) > 1:
+        raise ValueError("the datasets are for different robots")
+    offsets = np.cumsum([0, *[len(d.starts) for d in datasets[:-1]]])
+    seeds = np.array([d.manifest["train_scene_seeds"] for d in datasets])
+    manifest = {**datasets[0].manifest, "config": {**configs[0], "family": "+".join(c["family"] for c in configs)},
+                "hash": hashlib.sha256("".join(d.hash for d in datasets).encode()).hexdigest(),
+                "train_scene_seeds": [int(seeds[:, 0].min()), int(seeds[:, 1].max())]}
+    return Dataset(manifest=manifest, starts=np.vstack([d.starts for d in datasets]),
+                   goals=np.vstack([d.goals for d in datasets]), occupancy=np.vstack([d.occupancy for d in datasets]),
+                   states=np.vstack([d.states for d in datasets]),
+                   owner=np.concatenate([d.owner + o for d, o in zip(datasets, offsets)]),
+                   scene_seeds=np.concatenate([d.scene_seeds for d in datasets]))
 
 
 def is_blocked(checker, problem) -> bool:
@@ -132,13 +181,39 @@ def is_blocked(checker, problem) -> bool:
     return not checker.motion_valid(problem.start, problem.goal, DEFAULT_RESOLUTION / np.sqrt(6))
 
 
-def make_set_library(problem_set: ProblemSet, dataset: str | os.PathLike, checker, progress: bool = True
+def make_set_library(problem_set: ProblemSet | list[ProblemSet], dataset, checker, progress: bool = True
                      ) -> ExperienceLibrary:
     """The experience library of a labelled problem set (``make_set_dataset``'s folder ``dataset``, made
     from ``problem_set``): one experience per solved problem, scene features of the family's objects
     (every object of the first problem's scene but the floor and pedestal), the similarity fitted on
     them (``learning.retrieval.fit``) with ``checker``. ``DatasetError`` when the dataset was labelled
-    from another set or is incomplete; ``ValueError`` when it solved nothing."""
+    from another set or is incomplete; ``ValueError`` when it solved nothing. Several sets (of
+    different families) with a dataset each: one library over all of them, for a family none of them
+    is (the occupancy scene feature and the gate, ``learning.retrieval``)."""
+    if isinstance(problem_set, (list, tuple)):
+        if len(problem_set) != len(dataset):
+            raise ValueError("give one labelled dataset per problem set")
+        if len({s.family for s in problem_set}) != len(problem_set):
+            raise ValueError("the problem sets must be of different families (one set per family)")
+        if len(problem_set) > 1:
+            parts = [_solved(s, d) for s, d in zip(problem_set, dataset)]
+            chosen = [p for problems, _, _ in parts for p in problems]
+            paths = [q for _, qs, _ in parts for q in qs]
+            source = np.concatenate([np.full(len(problems), k) for k, (problems, _, _) in enumerate(parts)])
+            seeds = np.array([r for _, _, r in parts])
+            library = build_library(problem_set[0].manifest["robot"], "+".join(s.family for s in problem_set), chosen,
+                                    paths, (), (int(seeds[:, 0].min()), int(seeds[:, 1].max())), source=source)
+            return fit(library, chosen, checker, progress=progress)
+        problem_set, dataset = problem_set[0], dataset[0]
+    chosen, paths, seeds = _solved(problem_set, dataset)
+    names = [o.name for o in problem_set.problems[0].scene.objects if o.role != "floor"]
+    library = build_library(problem_set.manifest["robot"], problem_set.family, chosen, paths, names, seeds)
+    return fit(library, chosen, checker, progress=progress)
+
+
+def _solved(problem_set: ProblemSet, dataset) -> tuple[list, list[np.ndarray], tuple[int, int]]:
+    """The solved problems of a labelled set, their paths and the dataset's scene-seed range (the
+    checks of ``make_set_library``)."""
     manifest = _read_manifest(Path(dataset))
     if not manifest.get("complete"):
         raise DatasetError(f"{dataset}: the dataset is incomplete; label it again")
@@ -151,10 +226,7 @@ def make_set_library(problem_set: ProblemSet, dataset: str | os.PathLike, checke
     if not records:
         raise ValueError(f"{dataset}: no solved problems to build an experience library from")
     chosen = [problem_set.problems[int(r["index"])] for r in records]
-    names = [o.name for o in problem_set.problems[0].scene.objects if o.role != "floor"]
-    library = build_library(problem_set.manifest["robot"], problem_set.family, chosen, [r["path"] for r in records],
-                            names, tuple(manifest["train_scene_seeds"]))
-    return fit(library, chosen, checker, progress=progress)
+    return chosen, [r["path"] for r in records], tuple(manifest["train_scene_seeds"])
 
 
 def check_held_out(learned, problem_set: ProblemSet, count: int | None, what: str = "sampler") -> None:
@@ -167,16 +239,29 @@ def check_held_out(learned, problem_set: ProblemSet, count: int | None, what: st
                          "test on a set made with another --seed")
 
 
+def check_unseen_family(learned, problem_set: ProblemSet, what: str = "sampler") -> None:
+    """Refuse a test set of a family the sampler (or library, ``what``) was trained on (``--holdout-family``)."""
+    families = (learned.family or "").split("+")
+    if problem_set.family in families:
+        raise ValueError(f"the {what} was trained on family {problem_set.family!r} (its families: {', '.join(families)}); "
+                         "a held-out family must be one it never saw")
+
+
 def compare_set(problem_set: ProblemSet, checker, time_limit: float, learned: LearnedSampler | None = None,
                 count: int | None = None, classical=SET_CLASSICAL, library: ExperienceLibrary | None = None,
-                progress: bool = True) -> tuple[list[Row], list[Row]]:
+                progress: bool = True, holdout_family: bool = False) -> tuple[list[Row], list[Row]]:
     """Every method on the first ``count`` problems of the set (classical only without ``learned`` or
     ``library``; with a library, "retrieval+RRTConnect", and the uniform lazy roadmap beside it).
     Returns the rows over all problems and over the blocked ones only (those whose straight segment
-    start -> goal is in collision at the planning resolution: where a planner must search)."""
+    start -> goal is in collision at the planning resolution: where a planner must search).
+    ``holdout_family``: the set's family must be one the sampler and library never saw (refused
+    otherwise) instead of their own."""
     for model, what in ((learned, "sampler"), (library, "experience library")):
         if model is not None:
-            check_held_out(model, problem_set, count, what)
+            if holdout_family:
+                check_unseen_family(model, problem_set, what)
+            else:
+                check_held_out(model, problem_set, count, what)
     chosen = problem_set.problems[:count]
     if not chosen:
         raise ValueError(f"{problem_set.folder}: the problem set is empty")
@@ -186,7 +271,7 @@ def compare_set(problem_set: ProblemSet, checker, time_limit: float, learned: Le
         table["uniform+RRTConnect"] = uniform_hybrid
         table["CVAE+RRTConnect"] = cvae_method(learned, "RRTConnect", LAMBDA)
     if library is not None:
-        if library.family != problem_set.family:
+        if library.family != problem_set.family and not holdout_family:
             raise ValueError(f"the experience library is of family {library.family!r}, the set of {problem_set.family!r}")
         table.setdefault("uniform+RRTConnect", uniform_hybrid)
         table["retrieval+RRTConnect"] = retrieval_method(library)
@@ -209,5 +294,5 @@ def set_json(rows: list[Row], blocked_rows: list[Row], problem_set: ProblemSet, 
     }
 
 
-__all__ = ["CLASSICAL", "SET_CLASSICAL", "SET_GRID", "check_held_out", "compare_set", "make_set_dataset", "make_set_library",
-           "set_json", "set_scene_seed"]
+__all__ = ["CLASSICAL", "SET_CLASSICAL", "SET_GRID", "Labelling", "check_held_out", "check_unseen_family", "compare_set",
+           "labelling_report", "make_set_dataset", "make_set_library", "merge_datasets", "set_json", "set_scene_seed"]

@@ -25,6 +25,23 @@ SEED_STRIDE = 100_000_000
 LABEL_PLANNER = "RRTConnect"
 LABEL_TIME = 2.0
 
+
+@dataclass(frozen=True)
+class Labelling:
+    """How blocked training problems are labelled: ``planner`` (an OMPL planner name) for up to
+    ``seeds`` runs of ``time_limit`` s each (planner seeds s, s + 1, ... from the problem's own seed s;
+    the first exact solution is kept)."""
+
+    planner: str = LABEL_PLANNER
+    time_limit: float = LABEL_TIME
+    seeds: int = 1
+
+    def __post_init__(self):
+        if not self.time_limit > 0 or self.seeds < 1:
+            raise ValueError(f"the labelling time ({self.time_limit} s) must be positive and the seeds "
+                             f"({self.seeds}) at least 1")
+
+
 #: Motion-check resolution (rad) used to decide that a straight segment is blocked.
 BLOCKED_RESOLUTION = np.radians(0.5)
 

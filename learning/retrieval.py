@@ -24,6 +24,16 @@ tries the straight segment; only then are the k nearest experiences retrieved, a
 tried in turn (nodes, then segments), then the shortest mix of their states and edges, checked
 lazily; then rounds of samples (half near the chains' states, half uniform) join the same roadmap;
 then plain RRTConnect. Retrieval runs inside the timed query.
+
+Several families (``build_library`` with ``source``; a library for a family it has never seen). The
+families' objects differ, so the scene feature is then a coarse occupancy grid (``CROSS_GRID``, 30 cm
+cells) instead of object poses, and ``fit`` also fits a gate: each training problem is treated as if
+its family were unseen (its nearest experiences taken from the other families only), and ``gate`` is
+the largest nearest-experience distance up to which at least ``GATE_SHARE`` of such problems had a
+valid re-targeted chain among those nearest. A query whose nearest experience lies beyond the gate
+retrieves nothing and draws nothing: it falls back to plain RRTConnect at once (the cost of the
+straight segment's check and the distances); one within it tries the retrieved chains only (no
+rounds of samples), then plain RRTConnect.
 """
 
 from __future__ import annotations
@@ -38,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from cellio import atomic_path
-from learning.encoding import object_pose_features
+from learning.encoding import GridSpec, object_pose_features, occupancy
 from planners.lazy_chain import segment_valid
 from planners.resolutions import PLANNING_RESOLUTION
 
@@ -47,6 +57,12 @@ FORMAT = "cellplan-experience-library/1"
 CORNER_TOLERANCE = 0.1
 #: Experiences retrieved per query.
 NEAREST = 4
+#: The scene feature of a library of several families: occupancy of 30 cm cells over the cells'
+#: workspace as placed for the IRB140 (``learning.problem_set_learning.SET_GRID``, coarser).
+CROSS_GRID = GridSpec(lower=(-1.2, -1.2, -1.0), upper=(1.2, 1.2, 1.4), shape=(8, 8, 8))
+#: The gate's target: the share of would-be-unseen training problems with a valid chain among their
+#: nearest other-family experiences, up to the gate distance.
+GATE_SHARE = 0.5
 
 
 class LibraryFileError(ValueError):
@@ -108,7 +124,10 @@ class ExperienceLibrary:
     ``starts``, ``goals``: (N, dof) rad; ``scene``: (N, F) scene features of ``object_names``; ``paths``:
     N arrays (m_i, dof) rad of corners; ``scale``: (2 dof + F,) spread of each feature; ``weights``:
     (2 dof + F,) >= 0; ``train_scene_seeds``: the half-open range of
-    the training problems' scene seeds (held-out checks); ``fit_report``: what ``fit`` measured."""
+    the training problems' scene seeds (held-out checks); ``fit_report``: what ``fit`` measured;
+    ``family``: the family, or several joined by "+"; ``source``: (N,) each experience's index into
+    ``families``; ``scene_code``: "objects" (poses of ``object_names``) or "grid" (``CROSS_GRID``);
+    ``gate``: the nearest-experience distance beyond which a query retrieves nothing (inf: none)."""
 
     robot: str
     family: str
@@ -121,9 +140,21 @@ class ExperienceLibrary:
     weights: np.ndarray
     train_scene_seeds: tuple[int, int] = (0, 0)
     fit_report: dict = field(default_factory=dict)
+    source: np.ndarray | None = None
+    scene_code: str = "objects"
+    gate: float = float("inf")
+
+    def __post_init__(self):
+        if self.source is None:
+            self.source = np.zeros(len(self.starts), dtype=np.int64)
 
     def __len__(self) -> int:
         return len(self.starts)
+
+    @property
+    def families(self) -> tuple[str, ...]:
+        """The families the experiences come from."""
+        return tuple(self.family.split("+"))
 
     @property
     def features(self) -> np.ndarray:
@@ -133,7 +164,7 @@ class ExperienceLibrary:
     def query(self, start, goal, scene) -> np.ndarray:
         """x of a query (2 dof + F,): ``scene`` a ``scenes.Scene``."""
         return np.concatenate([np.asarray(start, float), np.asarray(goal, float),
-                               object_pose_features(scene, self.object_names).astype(float)])
+                               scene_feature(scene, self.scene_code, self.object_names)])
 
     def distances(self, x: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
         """(N,) weighted squared distances of x to every experience."""
@@ -141,11 +172,13 @@ class ExperienceLibrary:
         return (((self.features - x) / self.scale) ** 2) @ w
 
     def nearest(self, start, goal, scene, k: int = NEAREST) -> np.ndarray:
-        """Indices of the ``k`` most similar experiences, most similar first."""
+        """Indices of the ``k`` most similar experiences, most similar first; none when even the
+        nearest lies beyond ``gate``."""
         d = self.distances(self.query(start, goal, scene))
         k = min(k, len(d))
         idx = np.argpartition(d, k - 1)[:k]
-        return idx[np.argsort(d[idx], kind="stable")]
+        idx = idx[np.argsort(d[idx], kind="stable")]
+        return idx if d[idx[0]] <= self.gate else idx[:0]
 
     def chains(self, indices, start, goal) -> list[np.ndarray]:
         """The re-targeted chains of the experiences ``indices`` for start -> goal."""
@@ -157,10 +190,12 @@ class ExperienceLibrary:
         """One ``.npz`` (written atomically): the arrays and a JSON header."""
         lengths = np.array([len(p) for p in self.paths], dtype=np.int64)
         meta = {"format": FORMAT, "robot": self.robot, "family": self.family, "object_names": list(self.object_names),
-                "train_scene_seeds": list(self.train_scene_seeds), "fit": self.fit_report}
+                "train_scene_seeds": list(self.train_scene_seeds), "fit": self.fit_report,
+                "scene_code": self.scene_code, "gate": None if np.isinf(self.gate) else float(self.gate)}
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez(fh, meta=np.array(json.dumps(meta)), starts=self.starts, goals=self.goals, scene=self.scene,
-                     path_states=np.vstack(self.paths), path_lengths=lengths, scale=self.scale, weights=self.weights)
+                     path_states=np.vstack(self.paths), path_lengths=lengths, scale=self.scale, weights=self.weights,
+                     source=self.source)
 
     @classmethod
     def load(cls, path: str | os.PathLike, robot=None) -> "ExperienceLibrary":
@@ -172,6 +207,7 @@ class ExperienceLibrary:
                 meta = json.loads(str(data["meta"]))
                 arrays = {k: data[k] for k in ("starts", "goals", "scene", "path_states", "path_lengths", "scale",
                                                "weights")}
+                source = data["source"] if "source" in data.files else None
         except FileNotFoundError:
             raise LibraryFileError(f"{path}: no such experience library (make one with train-retrieval)") from None
         except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
@@ -184,28 +220,42 @@ class ExperienceLibrary:
         if not all(np.isfinite(v).all() for v in numbers) or np.any(arrays["weights"] < 0):
             raise LibraryFileError(f"{path}: the library holds NaN, infinite or negative weights")
         bounds = np.cumsum(arrays["path_lengths"])[:-1]
+        gate = meta.get("gate")
         return cls(meta["robot"], meta["family"], tuple(meta["object_names"]), arrays["starts"], arrays["goals"],
                    arrays["scene"], np.split(arrays["path_states"], bounds), arrays["scale"], arrays["weights"],
-                   tuple(meta["train_scene_seeds"]), meta.get("fit", {}))
+                   tuple(meta["train_scene_seeds"]), meta.get("fit", {}), source,
+                   meta.get("scene_code", "objects"), float("inf") if gate is None else float(gate))
+
+
+def scene_feature(scene, code: str, names=()) -> np.ndarray:
+    """A scene's feature in a library: the poses of the objects ``names`` ("objects") or the
+    ``CROSS_GRID`` occupancy ("grid"), float (F,)."""
+    if code == "grid":
+        return occupancy(scene, CROSS_GRID).astype(float)
+    return object_pose_features(scene, names).astype(float)
 
 
 def build_library(robot: str, family: str, problems: list, paths: list[np.ndarray], object_names,
-                  train_scene_seeds: tuple[int, int] = (0, 0)) -> ExperienceLibrary:
+                  train_scene_seeds: tuple[int, int] = (0, 0), source=None) -> ExperienceLibrary:
     """An unfitted library (equal weight per group: start, goal, scene) of ``problems`` (objects with
-    ``scene``, ``start``, ``goal``) solved by ``paths`` ((N_i, dof) rad each)."""
+    ``scene``, ``start``, ``goal``) solved by ``paths`` ((N_i, dof) rad each). ``source``: (N,) each
+    problem's index into ``family.split("+")`` when the problems come from several families; their
+    scene feature is then the ``CROSS_GRID`` occupancy (``object_names`` unused)."""
     if not problems:
         raise ValueError("no solved problems to build an experience library from")
-    names = tuple(object_names)
+    source = np.zeros(len(problems), dtype=np.int64) if source is None else np.asarray(source, dtype=np.int64)
+    code = "grid" if len(family.split("+")) > 1 else "objects"
+    names = tuple(object_names) if code == "objects" else ()
     starts = np.array([p.start for p in problems], dtype=float)
     goals = np.array([p.goal for p in problems], dtype=float)
-    scene = np.array([object_pose_features(p.scene, names) for p in problems], dtype=float).reshape(len(problems), -1)
+    scene = np.array([scene_feature(p.scene, code, names) for p in problems], dtype=float).reshape(len(problems), -1)
     x = np.hstack([starts, goals, scene])
     spread = x.std(axis=0)
     scale = np.where(spread > 1e-9, spread, 1.0)
     dof = starts.shape[1]
     weights = np.concatenate([_group(spread[:dof]), _group(spread[dof:2 * dof]), _group(spread[2 * dof:])])
     return ExperienceLibrary(robot, family, names, starts, goals, scene, [corners(p) for p in paths], scale, weights,
-                             tuple(train_scene_seeds))
+                             tuple(train_scene_seeds), source=source, scene_code=code)
 
 
 def _group(spread: np.ndarray) -> np.ndarray:
@@ -261,7 +311,9 @@ def fit(library: ExperienceLibrary, problems: list, checker, near: int = 24, ran
     held = rng.random(n) < holdout
     informative = [i for i in range(n) if not held[i] and labels[i].any() and not labels[i].all()]
     if len(informative) < 2 or not held.any() or not equal.any():
-        library.fit_report = {**report, "fitted": False, "kept": "equal", "seconds": time.perf_counter() - t0}
+        library.fit_report = {**report, "fitted": False, "kept": "equal"}
+        _fit_gate(library, works, checker, problems)
+        library.fit_report["seconds"] = time.perf_counter() - t0
         return library
     # parameters: one weight per start joint, one per goal joint, one shared by the scene features
     # (the scene has tens of dimensions and a library a few hundred problems: one each would overfit)
@@ -295,9 +347,39 @@ def fit(library: ExperienceLibrary, problems: list, checker, near: int = 24, ran
     library.fit_report = {
         **report, "fitted": True, "kept": kept, "loss": float(result.fun), "held_out": int(len(checked)),
         "nearest_valid_equal_weights": share_equal, "nearest_valid_fitted": share_fitted,
-        "seconds": time.perf_counter() - t0,
     }
+    _fit_gate(library, works, checker, problems)
+    library.fit_report["seconds"] = time.perf_counter() - t0
     return library
+
+
+def _fit_gate(library: ExperienceLibrary, works, checker, problems, k: int = NEAREST) -> None:
+    """Set ``library.gate`` (module docstring) for a library of several families, with a report in
+    ``fit_report["gate"]``; a one-family library keeps no gate (inf). Each problem i is retrieved for
+    as if its family were unseen: its ``k`` nearest experiences of the other families (the kept
+    weights), a hit when one's re-targeted chain is valid in its scene (``works``)."""
+    source = library.source
+    if len(np.unique(source)) < 2:
+        library.gate = float("inf")
+        return
+    X = library.features
+    nearest, hit = np.zeros(len(library)), np.zeros(len(library), dtype=bool)
+    for i in range(len(library)):
+        d = library.distances(X[i])
+        d[source == source[i]] = np.inf
+        order = np.argsort(d, kind="stable")[:k]
+        nearest[i] = d[order[0]]
+        checker.set_scene(problems[i].scene)
+        hit[i] = any(works(i, int(j)) for j in order)
+    order = np.argsort(nearest, kind="stable")
+    share = np.cumsum(hit[order]) / np.arange(1, len(order) + 1)
+    good = np.flatnonzero(share >= GATE_SHARE)
+    library.gate = float(nearest[order[good[-1]]]) if len(good) else 0.0
+    under = nearest <= library.gate
+    library.fit_report["gate"] = {
+        "distance": library.gate, "other_family_hit_share": float(hit.mean()),
+        "under_gate_share": float(under.mean()), "under_gate_hit_share": float(hit[under].mean()) if under.any() else 0.0,
+    }
 
 
 def _nearest_works(library, weights, works, checker, problems, which, k: int = NEAREST) -> float:
@@ -340,8 +422,18 @@ class RetrievalSampler:
             self._states = np.vstack(self._chains) if self._chains else self._states
         return self._chains
 
+    @property
+    def gated(self) -> bool:
+        """Whether the query retrieved nothing because its nearest experience lies beyond the gate."""
+        return self.retrieved is not None and len(self.retrieved) == 0
+
     def draw(self, n: int) -> np.ndarray:
-        """(n, dof) rad inside the joint limits."""
+        """(n, dof) rad inside the joint limits; none when the gate closed or the library holds other
+        families (``scene_code`` "grid": the roadmap then tries the retrieved chains only, and plain
+        RRTConnect plans at once when none works: sampling near states of other scenes is a guess, and
+        the roadmap's rounds cost more clock than RRTConnect on these families)."""
+        if self.gated or self._query[0].scene_code == "grid":
+            return np.zeros((0, self.robot.dof))
         out = self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
         if len(self._states):
             near = self.rng.random(n) < self.local
@@ -351,5 +443,5 @@ class RetrievalSampler:
         return out
 
 
-__all__ = ["CORNER_TOLERANCE", "ExperienceLibrary", "LibraryFileError", "NEAREST", "RetrievalSampler",
-           "build_library", "chain_valid", "corners", "fit", "retarget"]
+__all__ = ["CORNER_TOLERANCE", "CROSS_GRID", "ExperienceLibrary", "GATE_SHARE", "LibraryFileError", "NEAREST", "RetrievalSampler",
+           "build_library", "chain_valid", "corners", "fit", "retarget", "scene_feature"]

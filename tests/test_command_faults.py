@@ -357,6 +357,7 @@ REFUSED_FIRST = [
     (["demo", "--time", "0", "--out", "d"], "--time"),
     (["demo", "--out", "afile"], "is a file"),
     (["survey-placements", "--family", "box", "--x", "nan", "--json", "s.json"], "--x"),
+    (["survey-placements", "--family", "box", "--label-planner", "Nope", "--json", "s.json"], "--label-planner 'Nope'"),
     (["render-problem-sets", "--size", "0x0", "--out", "pictures"], "--size"),
     (["bench-world", "--out", "adir"], "is a folder"),
     (["evaluate-policy", "--model", "adir", "--episodes", "1", "--seed", "0", "--json", "adir"], "is a folder"),

@@ -12,7 +12,7 @@ import pytest
 
 from envs import Robot, World
 from learning.dataset import iter_problems, load_dataset
-from learning.problem_set_learning import SET_GRID, make_set_dataset
+from learning.problem_set_learning import SET_GRID, labelling_report, make_set_dataset, merge_datasets
 from planners.ompl_setup import DEFAULT_RESOLUTION
 from planners.problem_files import load_problem_set, write_problem_set
 from planners.problem_sets import ProblemSpec, generate
@@ -56,6 +56,13 @@ def test_a_labelled_problem_set_is_a_dataset_of_collision_free_paths(sets, tmp_p
             assert bool(record["solved"]) == bool(record["found"])
         labelled = [p for r, p in zip(records, problem_set.problems) if r["solved"]]
         assert len(labelled) >= 1 and len(dataset.starts) == len(labelled)
+        # what could not be labelled is counted (none here), and the report says so
+        assert dataset.manifest["unlabelled"] == {"count": 0, "blocked": len(labelled), "indices": [], "files": []}
+        assert labelling_report(tmp_path / "ds").startswith(f"labelled {len(labelled)} of {len(labelled)} blocked")
+        # two datasets side by side (several families' training data): every state keeps its own problem
+        both = merge_datasets([dataset, dataset])
+        assert len(both.starts) == 2 * len(dataset.starts) and both.manifest["config"]["family"].count("+") == 1
+        np.testing.assert_array_equal(both.starts[both.owner], np.vstack([dataset.starts[dataset.owner]] * 2))
         for start, problem in zip(dataset.starts, labelled):
             np.testing.assert_allclose(start, problem.start)
         for k in np.unique(dataset.owner):  # owner k: the k-th labelled problem

@@ -118,3 +118,24 @@ def test_a_costly_checker_gives_the_same_answers_and_spends_its_cost(tiny):
     for problem in problems[:2]:
         checker.set_scene(problem.scene)
         assert planners.plan(CostlyChecker(checker, 0.0), problem.start, problem.goal, time_limit=2.0, seed=1).solved
+
+
+def test_a_library_of_two_families_fits_a_gate_and_beyond_it_plans_plain_rrtconnect(tiny, tmp_path):
+    checker, _, problems = tiny
+    paths = [np.vstack([p.start, (p.start + p.goal) / 2 + [0, -1.0, 0.5, 0, 0, 0], p.goal]) for p in problems]
+    library = build_library("irb140", "benchmark+other", problems, paths, (), (0, 3), source=[0, 0, 1])
+    assert library.scene_code == "grid" and library.families == ("benchmark", "other")
+    fitted = fit(library, problems, checker, near=2, random=0)
+    gate = fitted.fit_report["gate"]
+    assert math.isfinite(fitted.gate) and 0.0 <= gate["under_gate_share"] <= 1.0
+    fitted.save(tmp_path / "library.npz")
+    back = ExperienceLibrary.load(tmp_path / "library.npz", checker.robot)
+    assert (back.gate, back.scene_code, back.source.tolist()) == (fitted.gate, "grid", [0, 0, 1])
+    # a query farther than the gate from every experience retrieves nothing and draws nothing: plain RRTConnect
+    back.gate = -1.0
+    p = problems[0]
+    checker.set_scene(p.scene)
+    sampler = RetrievalSampler(back, checker.robot, p.start, p.goal, p.scene)
+    result = plan(checker, p.start, p.goal, planner="RRTConnect", time_limit=5.0, seed=1, sampler=sampler)
+    assert sampler.gated and result.solved and result.sampler_calls == 0 and "fell back" in result.seeding
+    assert all(checker.motion_valid(a, b, DENSE) for a, b in zip(result.path[:-1], result.path[1:]))

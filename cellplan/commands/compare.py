@@ -18,6 +18,12 @@ roadmap over uniform samples (uniform+RRTConnect, the ablation) and over CVAE sa
 the learned hybrid), with --library (train_retrieval.py) the uniform lazy roadmap and experience retrieval
 (retrieval+RRTConnect); the set must not overlap the sampler's or the library's training set.
 Prints a table and writes JSON and a plot (PNG beside the JSON).
+
+    python scripts/compare.py --problem-set problems/small_test --holdout-family \
+        --sampler models/others/sampler.pt --library models/others/library.npz --problems 50 --time 2 --json out/unseen.json
+
+--holdout-family: the sampler and library were trained on other families (train_sampler.py and
+train_retrieval.py with several --problem-set) and the set's family must be none of them.
 """
 
 from __future__ import annotations
@@ -63,14 +69,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--on-mismatch", choices=("refuse", "warn"), default="refuse",
                         help="a sampler trained on another family or query kind: refuse it (default) or warn and "
                              "compare anyway")
+    parser.add_argument("--holdout-family", action="store_true",
+                        help="(--problem-set) the sampler and library were trained on other families only: test on "
+                             "one they never saw (refused if they saw it)")
     parser.add_argument("--quiet", action="store_true", help="no progress bars on stderr")
     args = parser.parse_args(argv)
     if args.problems < 1 or not args.time > 0:
         fail("--problems must be at least 1 and --time positive")
     if (args.family is None) == (args.problem_set is None):
         fail("give one of --family or --problem-set")
-    if args.library and args.problem_set is None:
-        fail("--library needs --problem-set (experience libraries are made from problem sets)")
+    if (args.library or args.holdout_family) and args.problem_set is None:
+        fail("--library and --holdout-family need --problem-set (experience libraries are made from problem sets)")
     out_json_or_fail(args.json, "--json")
     try:
         return _run(args)
@@ -141,6 +150,8 @@ def compare_on_set(args) -> int:
         learned = LearnedSampler.load(args.sampler, robot) if args.sampler else None
         library = ExperienceLibrary.load(args.library, robot) if args.library else None
         mismatch = learned.mismatch(problem_set.family, "problem-set") if learned is not None else None
+        if args.holdout_family:
+            mismatch = None  # compare_set refuses a family the models saw
         if mismatch is not None and args.on_mismatch == "refuse" and learned.family is not None:
             fail(f"{args.sampler}: {mismatch}; train one on such a set, or pass --on-mismatch warn to compare anyway")
         if mismatch is not None:
@@ -150,7 +161,8 @@ def compare_on_set(args) -> int:
             with make_checker(robot, backend=backend) as checker:
                 found, found_blocked = compare_set(problem_set, checker, args.time, learned, count=args.problems,
                                                    classical=_planners(args.planners, SET_CLASSICAL),
-                                                   library=library, progress=not args.quiet)
+                                                   library=library, progress=not args.quiet,
+                                                   holdout_family=args.holdout_family)
             rows += _marked(found, backend, args.checker)
             blocked += _marked(found_blocked, backend, args.checker)
     except (ValueError, SamplerFileError, ProblemSetError, LibraryFileError) as exc:
@@ -158,12 +170,15 @@ def compare_on_set(args) -> int:
     count = min(args.problems, len(problem_set.problems))
     print(f"{problem_set.family}: {count} problems of {args.problem_set} (seed {problem_set.manifest['seed']}), "
           f"{args.time:g} s each, checker {args.checker}")
+    if args.holdout_family:
+        seen = sorted({f for m in (learned, library) if m is not None for f in (m.family or "").split("+")})
+        print(f"a family never seen in training: the models were trained on {', '.join(seen) or 'nothing'}")
     print(table(rows))
     if blocked:
         print(f"\nthe {blocked[0].problems} of them whose straight segment is blocked:")
         print(table(blocked))
     settings = {"problem_set": args.problem_set, "sampler": args.sampler, "library": args.library, "problems": count, "time": args.time,
-                "checker": args.checker}
+                "checker": args.checker, "holdout_family": args.holdout_family}
     write_json(args.json, set_json(rows, blocked, problem_set, settings))
     picture = plot(rows, os.path.splitext(args.json)[0] + ".png")
     print(f"wrote {args.json} and {picture}")
