@@ -114,17 +114,55 @@ def cvae_method(learned: LearnedSampler, planner: str, lam: float) -> Method:
 
 def retrieval_method(library, k: int = 4) -> Method:
     """Experience retrieval (``learning.retrieval``): the ``k`` nearest experiences' re-targeted paths
-    seed the lazy roadmap (then uniform rounds, then RRTConnect); the retrieval is timed with the query."""
+    seed the lazy roadmap (then uniform rounds, then RRTConnect); the retrieval is timed with the query.
+    A library with a gate (of other families) is tried more cheaply (``gated_retrieval``)."""
     from learning.retrieval import RetrievalSampler
 
     def run(world, problem, seed, time_limit):
         sampler = RetrievalSampler(library, world.robot, problem.start, problem.goal, world.scene, k=k, seed=seed)
+        if np.isfinite(library.gate):
+            return gated_retrieval(world, problem, seed, time_limit, sampler)
         return plan(world, problem.start, problem.goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
                     sampler=sampler), ("straight segment free, nothing retrieved" if sampler.retrieved is None
-                                       else "no experience within the gate: plain RRTConnect" if sampler.gated
                                        else f"retrieved experiences {sampler.retrieved.tolist()}")
 
     return run
+
+
+#: The screen of ``gated_retrieval``: segments checked at this many times the planning resolution.
+COARSE = 4
+
+
+def gated_retrieval(world, problem, seed, time_limit, sampler) -> tuple[Plan, str]:
+    """Retrieval from a library of other families, where a miss is likely and must cost little: the
+    straight segment, then (when it is blocked) the retrieval, and when the nearest experience lies
+    within the gate its re-targeted chains in turn, each screened by its nodes and its segments at
+    ``COARSE`` times the planning resolution; the first that passes is planned as the lazy roadmap's
+    only seed chain (checked there at the planning resolution; RRTConnect if it fails there), and
+    when none passes plain RRTConnect plans at once, without the roadmap's set-up. Every check counts."""
+    from learning.retrieval import FixedChains, chain_valid
+    from planners.lazy_chain import segment_valid
+    from planners.resolutions import PLANNING_RESOLUTION
+
+    coarse = COARSE * PLANNING_RESOLUTION
+
+    start, goal = problem.start, problem.goal
+    checks0 = world.checks
+    chosen, note = None, "straight segment free, nothing retrieved"
+    if not segment_valid(world, np.asarray(start, float), np.asarray(goal, float), PLANNING_RESOLUTION):
+        chains = sampler.chains
+        if sampler.gated:
+            note = "no experience within the gate: plain RRTConnect"
+        else:
+            chosen = next((c for c in chains if chain_valid(world, start, c, goal, coarse)), None)
+            note = (f"retrieved experiences {sampler.retrieved.tolist()}: "
+                    + ("a chain passed the screen" if chosen is not None else "no chain passed the screen, plain RRTConnect"))
+    before = world.checks - checks0
+    result = plan(world, start, goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
+                  sampler=None if chosen is None else FixedChains([chosen], world.robot.dof))
+    result.checks_by_step = {**result.checks_by_step,
+                             "planning": result.checks_by_step.get("planning", result.checks) + before}
+    return result, note
 
 
 def rollout_plan(rollout: Rollout, seconds: float) -> Plan:

@@ -58,14 +58,30 @@ DEFAULT_GRID = GridSpec()
 
 def occupancy(scene: Scene, grid: GridSpec = DEFAULT_GRID) -> np.ndarray:
     """The scene's occupancy grid, flattened: (grid.size,) float32 in {0, 1}."""
-    centres = grid.centres()
+    centres = _centres(grid)
     pad = 0.5 * float(np.linalg.norm(grid.cell))
     occupied = np.zeros(len(centres), dtype=bool)
-    for obj in scene.objects:
-        if obj.role == "floor":
-            continue
-        occupied |= _inside(obj, centres, pad)
+    objects = [o for o in scene.objects if o.role != "floor"]
+    boxes = [o for o in objects if o.type == "box"]
+    if boxes:  # all boxes in one batched test (the common case: a query's scene code costs little)
+        rot = np.array([quaternion_matrix(o.orientation) for o in boxes])  # (B, 3, 3)
+        local = (centres[None] - np.array([o.position for o in boxes])[:, None]) @ rot
+        half = np.array([o.size for o in boxes], dtype=float)[:, None, :] / 2 + pad
+        occupied |= np.all(np.abs(local) <= half, axis=2).any(axis=0)
+    for obj in objects:
+        if obj.type != "box":
+            occupied |= _inside(obj, centres, pad)
     return occupied.astype(np.float32)
+
+
+_CENTRES: dict = {}
+
+
+def _centres(grid: GridSpec) -> np.ndarray:
+    """``grid.centres()``, computed once per grid."""
+    if grid not in _CENTRES:
+        _CENTRES[grid] = grid.centres()
+    return _CENTRES[grid]
 
 
 def _inside(obj: SceneObject, points: np.ndarray, pad: float) -> np.ndarray:

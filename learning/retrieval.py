@@ -168,8 +168,20 @@ class ExperienceLibrary:
 
     def distances(self, x: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
         """(N,) weighted squared distances of x to every experience."""
-        w = self.weights if weights is None else weights
-        return (((self.features - x) / self.scale) ** 2) @ w
+        if weights is None:  # the query's case: only the weighted columns, scaled once per library
+            cols, scaled = self._scaled()
+            return ((scaled - x[cols] / self.scale[cols]) ** 2) @ self.weights[cols]
+        return (((self.features - x) / self.scale) ** 2) @ weights
+
+    def _scaled(self) -> tuple[np.ndarray, np.ndarray]:
+        """The columns with weight and the experiences' features there divided by their spread (cached
+        against the weights they were made for)."""
+        cached = self.__dict__.get("_scaled_cache")
+        if cached is None or cached[0] is not self.weights:
+            cols = np.flatnonzero(self.weights > 0)
+            cached = (self.weights, cols, self.features[:, cols] / self.scale[cols])
+            self.__dict__["_scaled_cache"] = cached
+        return cached[1], cached[2]
 
     def nearest(self, start, goal, scene, k: int = NEAREST) -> np.ndarray:
         """Indices of the ``k`` most similar experiences, most similar first; none when even the
@@ -395,6 +407,18 @@ def _nearest_works(library, weights, works, checker, problems, which, k: int = N
     return hits / max(len(which), 1)
 
 
+class FixedChains:
+    """A sampler for ``planners.plan``'s lazy-roadmap route that holds seed ``chains`` and draws
+    nothing (the roadmap tries the chains, then plain planning follows)."""
+
+    def __init__(self, chains: list[np.ndarray], dof: int):
+        self.chains, self.dof = list(chains), dof
+
+    def draw(self, n: int) -> np.ndarray:
+        """(0, dof): nothing."""
+        return np.zeros((0, self.dof))
+
+
 class RetrievalSampler:
     """The sampler of one query for ``planners.plan`` (the lazy-roadmap route): ``chains`` holds the
     re-targeted chains of the ``k`` nearest experiences (retrieved when first asked for: inside the
@@ -443,5 +467,5 @@ class RetrievalSampler:
         return out
 
 
-__all__ = ["CORNER_TOLERANCE", "CROSS_GRID", "ExperienceLibrary", "GATE_SHARE", "LibraryFileError", "NEAREST", "RetrievalSampler",
+__all__ = ["CORNER_TOLERANCE", "CROSS_GRID", "ExperienceLibrary", "FixedChains", "GATE_SHARE", "LibraryFileError", "NEAREST", "RetrievalSampler",
            "build_library", "chain_valid", "corners", "fit", "retarget", "scene_feature"]
