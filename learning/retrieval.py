@@ -26,8 +26,9 @@ lazily; then rounds of samples (half near the chains' states, half uniform) join
 then plain RRTConnect. Retrieval runs inside the timed query.
 
 Several families (``build_library`` with ``source``; a library for a family it has never seen). The
-families' objects differ, so the scene feature is then a coarse occupancy grid (``CROSS_GRID``, 30 cm
-cells) instead of object poses, and ``fit`` also fits a gate: each training problem is treated as if
+families' objects differ, so there is then no scene feature (``scene_code`` "none": x = (start, goal);
+a coarse occupancy grid was tried and retrieved no better on held-out families, at 0.5-1 ms a
+query), and ``fit`` also fits a gate: each training problem is treated as if
 its family were unseen (its nearest experiences taken from the other families only), and ``gate`` is
 the largest nearest-experience distance up to which at least ``GATE_SHARE`` of such problems had a
 valid re-targeted chain among those nearest. A query whose nearest experience lies beyond the gate
@@ -48,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from cellio import atomic_path
-from learning.encoding import GridSpec, object_pose_features, occupancy
+from learning.encoding import object_pose_features
 from planners.lazy_chain import segment_valid
 from planners.resolutions import PLANNING_RESOLUTION
 
@@ -57,9 +58,6 @@ FORMAT = "cellplan-experience-library/1"
 CORNER_TOLERANCE = 0.1
 #: Experiences retrieved per query.
 NEAREST = 4
-#: The scene feature of a library of several families: occupancy of 30 cm cells over the cells'
-#: workspace as placed for the IRB140 (``learning.problem_set_learning.SET_GRID``, coarser).
-CROSS_GRID = GridSpec(lower=(-1.2, -1.2, -1.0), upper=(1.2, 1.2, 1.4), shape=(8, 8, 8))
 #: The gate's target: the share of would-be-unseen training problems with a valid chain among their
 #: nearest other-family experiences, up to the gate distance.
 GATE_SHARE = 0.5
@@ -126,7 +124,7 @@ class ExperienceLibrary:
     (2 dof + F,) >= 0; ``train_scene_seeds``: the half-open range of
     the training problems' scene seeds (held-out checks); ``fit_report``: what ``fit`` measured;
     ``family``: the family, or several joined by "+"; ``source``: (N,) each experience's index into
-    ``families``; ``scene_code``: "objects" (poses of ``object_names``) or "grid" (``CROSS_GRID``);
+    ``families``; ``scene_code``: "objects" (poses of ``object_names``) or "none" (several families);
     ``gate``: the nearest-experience distance beyond which a query retrieves nothing (inf: none)."""
 
     robot: str
@@ -240,10 +238,10 @@ class ExperienceLibrary:
 
 
 def scene_feature(scene, code: str, names=()) -> np.ndarray:
-    """A scene's feature in a library: the poses of the objects ``names`` ("objects") or the
-    ``CROSS_GRID`` occupancy ("grid"), float (F,)."""
-    if code == "grid":
-        return occupancy(scene, CROSS_GRID).astype(float)
+    """A scene's feature in a library: the poses of the objects ``names`` ("objects"), or nothing
+    ("none": a library of several families), float (F,)."""
+    if code == "none":
+        return np.zeros(0)
     return object_pose_features(scene, names).astype(float)
 
 
@@ -251,16 +249,17 @@ def build_library(robot: str, family: str, problems: list, paths: list[np.ndarra
                   train_scene_seeds: tuple[int, int] = (0, 0), source=None) -> ExperienceLibrary:
     """An unfitted library (equal weight per group: start, goal, scene) of ``problems`` (objects with
     ``scene``, ``start``, ``goal``) solved by ``paths`` ((N_i, dof) rad each). ``source``: (N,) each
-    problem's index into ``family.split("+")`` when the problems come from several families; their
-    scene feature is then the ``CROSS_GRID`` occupancy (``object_names`` unused)."""
+    problem's index into ``family.split("+")`` when the problems come from several families; they
+    then have no scene feature (``object_names`` unused)."""
     if not problems:
         raise ValueError("no solved problems to build an experience library from")
     source = np.zeros(len(problems), dtype=np.int64) if source is None else np.asarray(source, dtype=np.int64)
-    code = "grid" if len(family.split("+")) > 1 else "objects"
+    code = "none" if len(family.split("+")) > 1 else "objects"
     names = tuple(object_names) if code == "objects" else ()
     starts = np.array([p.start for p in problems], dtype=float)
     goals = np.array([p.goal for p in problems], dtype=float)
-    scene = np.array([scene_feature(p.scene, code, names) for p in problems], dtype=float).reshape(len(problems), -1)
+    scene = np.array([scene_feature(p.scene, code, names) for p in problems], dtype=float).reshape(len(problems), -1) \
+        if code == "objects" else np.zeros((len(problems), 0))
     x = np.hstack([starts, goals, scene])
     spread = x.std(axis=0)
     scale = np.where(spread > 1e-9, spread, 1.0)
@@ -453,10 +452,10 @@ class RetrievalSampler:
 
     def draw(self, n: int) -> np.ndarray:
         """(n, dof) rad inside the joint limits; none when the gate closed or the library holds other
-        families (``scene_code`` "grid": the roadmap then tries the retrieved chains only, and plain
+        families (``scene_code`` "none": the roadmap then tries the retrieved chains only, and plain
         RRTConnect plans at once when none works: sampling near states of other scenes is a guess, and
         the roadmap's rounds cost more clock than RRTConnect on these families)."""
-        if self.gated or self._query[0].scene_code == "grid":
+        if self.gated or self._query[0].scene_code == "none":
             return np.zeros((0, self.robot.dof))
         out = self.rng.uniform(self.robot.lower, self.robot.upper, size=(n, self.robot.dof))
         if len(self._states):
@@ -467,5 +466,5 @@ class RetrievalSampler:
         return out
 
 
-__all__ = ["CORNER_TOLERANCE", "CROSS_GRID", "ExperienceLibrary", "FixedChains", "GATE_SHARE", "LibraryFileError", "NEAREST", "RetrievalSampler",
+__all__ = ["CORNER_TOLERANCE", "ExperienceLibrary", "FixedChains", "GATE_SHARE", "LibraryFileError", "NEAREST", "RetrievalSampler",
            "build_library", "chain_valid", "corners", "fit", "retarget", "scene_feature"]

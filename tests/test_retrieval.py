@@ -124,13 +124,13 @@ def test_a_library_of_two_families_fits_a_gate_and_beyond_it_plans_plain_rrtconn
     checker, _, problems = tiny
     paths = [np.vstack([p.start, (p.start + p.goal) / 2 + [0, -1.0, 0.5, 0, 0, 0], p.goal]) for p in problems]
     library = build_library("irb140", "benchmark+other", problems, paths, (), (0, 3), source=[0, 0, 1])
-    assert library.scene_code == "grid" and library.families == ("benchmark", "other")
+    assert library.scene_code == "none" and library.scene.shape == (3, 0) and library.families == ("benchmark", "other")
     fitted = fit(library, problems, checker, near=2, random=0)
     gate = fitted.fit_report["gate"]
     assert math.isfinite(fitted.gate) and 0.0 <= gate["under_gate_share"] <= 1.0
     fitted.save(tmp_path / "library.npz")
     back = ExperienceLibrary.load(tmp_path / "library.npz", checker.robot)
-    assert (back.gate, back.scene_code, back.source.tolist()) == (fitted.gate, "grid", [0, 0, 1])
+    assert (back.gate, back.scene_code, back.source.tolist()) == (fitted.gate, "none", [0, 0, 1])
     # a query farther than the gate from every experience retrieves nothing and draws nothing: plain RRTConnect
     back.gate = -1.0
     p = problems[0]

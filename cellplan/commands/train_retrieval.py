@@ -9,8 +9,8 @@ poses, the path's corners) and the similarity's weights are fitted on them. Writ
 compare.py --library uses it (on a set made with another seed). Labelling: --label-planner,
 --label-time, --label-seeds; what could not be labelled is printed and listed in the dataset's
 dataset.json. --problem-set again (sets of other families, with a --dataset each or none): one library
-over all of them for a family none of them is (compare.py --holdout-family): the scene feature is then
-a coarse occupancy grid and a gate is fitted beyond which a query retrieves nothing.
+over all of them for a family none of them is (compare.py --holdout-family): the similarity is then
+over start and goal only, and a gate is fitted beyond which a query retrieves nothing.
 """
 
 from __future__ import annotations
