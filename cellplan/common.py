@@ -205,3 +205,29 @@ def labelling_or_fail(args):
         return Labelling(args.label_planner, args.label_time, args.label_seeds)
     except ValueError as exc:
         fail(f"--label-time/--label-seeds: {exc}")
+
+
+# ------------------------------------------------------------------------------- timed comparisons
+def one_blas_thread() -> int:
+    """Limit the OpenBLAS libraries of numpy and scipy to one thread in this process (returns how many
+    were set). For the commands that time methods one after another on a shared machine: OpenBLAS's
+    idle threads keep spinning after a call, taking the core from whatever runs next, so a method
+    timed after a numpy-heavy one (a CVAE's scene code, say) was slowed by the one before it (on a
+    2-core machine: 2-4x for the lazy roadmap after CVAE-PRM). numpy is loaded before any command
+    runs, so the environment variable would come too late; this calls OpenBLAS's own setter."""
+    import ctypes
+    import glob
+
+    import numpy
+
+    site = os.path.dirname(os.path.dirname(numpy.__file__))
+    done = 0
+    for path in glob.glob(os.path.join(site, "numpy.libs", "*openblas*")) + glob.glob(os.path.join(site, "scipy.libs", "*openblas*")):
+        library = ctypes.CDLL(path)
+        for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads", "openblas_set_num_threads"):
+            setter = getattr(library, name, None)
+            if setter is not None:
+                setter(1)
+                done += 1
+                break
+    return done

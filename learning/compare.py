@@ -135,8 +135,8 @@ COARSE = 4
 
 def gated_retrieval(world, problem, seed, time_limit, sampler) -> tuple[Plan, str]:
     """Retrieval from a library of other families, where a miss is likely and must cost little: the
-    straight segment, then (when it is blocked) the retrieval, and when the nearest experience lies
-    within the gate its re-targeted chains in turn, each screened by its nodes and its segments at
+    retrieval (over start and goal only), and when the nearest experience lies within the gate and
+    the straight segment is blocked, its re-targeted chains in turn, each screened by its nodes and its segments at
     ``COARSE`` times the planning resolution; the first that passes is planned as the lazy roadmap's
     only seed chain (checked there at the planning resolution; RRTConnect if it fails there), and
     when none passes plain RRTConnect plans at once, without the roadmap's set-up. Every check counts."""
@@ -148,15 +148,15 @@ def gated_retrieval(world, problem, seed, time_limit, sampler) -> tuple[Plan, st
 
     start, goal = problem.start, problem.goal
     checks0 = world.checks
-    chosen, note = None, "straight segment free, nothing retrieved"
-    if not segment_valid(world, np.asarray(start, float), np.asarray(goal, float), PLANNING_RESOLUTION):
-        chains = sampler.chains
-        if sampler.gated:
-            note = "no experience within the gate: plain RRTConnect"
-        else:
-            chosen = next((c for c in chains if chain_valid(world, start, c, goal, coarse)), None)
-            note = (f"retrieved experiences {sampler.retrieved.tolist()}: "
-                    + ("a chain passed the screen" if chosen is not None else "no chain passed the screen, plain RRTConnect"))
+    chosen, chains = None, sampler.chains  # start and goal only: microseconds, so retrieved first
+    if sampler.gated:
+        note = "no experience within the gate: plain RRTConnect"
+    elif segment_valid(world, np.asarray(start, float), np.asarray(goal, float), PLANNING_RESOLUTION):
+        note = "straight segment free: plain RRTConnect"
+    else:
+        chosen = next((c for c in chains if chain_valid(world, start, c, goal, coarse)), None)
+        note = (f"retrieved experiences {sampler.retrieved.tolist()}: "
+                + ("a chain passed the screen" if chosen is not None else "no chain passed the screen, plain RRTConnect"))
     before = world.checks - checks0
     result = plan(world, start, goal, planner="RRTConnect", time_limit=time_limit, seed=seed,
                   sampler=None if chosen is None else FixedChains([chosen], world.robot.dof))

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cellplan.common import Parser, add_labelling_arguments, fail, labelling_or_fail, write_json
+from cellplan.common import Parser, add_labelling_arguments, fail, labelling_or_fail, one_blas_thread, write_json
 
 from envs import BACKENDS, Robot, make_checker
 from envs.collision.benchmarks import machine_info
@@ -118,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)  # small batches on a shared machine: one thread is fastest and steadiest
+    one_blas_thread()  # and numpy: its idle BLAS threads would slow the next method timed
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--families", default=",".join(mbm.FAMILIES))
     parser.add_argument("--train", type=int, default=100, help="training problems drawn per family (seed 0)")

@@ -16,7 +16,7 @@ import os
 import sys
 from pathlib import Path
 
-from cellplan.common import Parser, fail, out_json_or_fail, prog, write_json
+from cellplan.common import Parser, fail, one_blas_thread, out_json_or_fail, prog, write_json
 
 from envs import Robot
 from envs.collision.benchmarks import machine_info
@@ -40,6 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)
+    one_blas_thread()  # and numpy: its idle BLAS threads would slow the next method timed
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--bench", required=True, metavar="DIR", help="a bench_problem_sets.py output folder")
     parser.add_argument("--families", required=True, help="families of DIR, comma-separated")

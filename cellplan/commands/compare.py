@@ -31,7 +31,7 @@ from __future__ import annotations
 import os
 import sys
 
-from cellplan.common import Parser, fail, out_json_or_fail, prog, write_json
+from cellplan.common import Parser, fail, one_blas_thread, out_json_or_fail, prog, write_json
 
 from envs import BACKENDS, Robot, make_checker
 from learning.compare import CLASSICAL, compare, plot, table, to_json
@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)  # small batches on a shared machine: one thread is fastest and steadiest
+    one_blas_thread()  # and numpy: its idle BLAS threads would slow the next method timed
     parser = Parser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--family", default=None, help="random scene family (or give --problem-set)")
     parser.add_argument("--problem-set", default=None, metavar="DIR",
