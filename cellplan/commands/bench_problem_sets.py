@@ -9,11 +9,10 @@ family (the README's commands), with the IK success rate of each set beside the 
 
     python scripts/bench_problem_sets.py --holdout bookshelf_small,table_under_pick --train 100 --test 30 --out out/unseen
 
---holdout: each named family in turn is held out: the CVAE and the experience library are trained on
-the training sets of every other family of --families and compared on the held-out family's test set
-(a family never seen in training; compare.py --holdout-family). Sets and labels are made once per
-family (OUT/FAMILY/train, OUT/FAMILY/test, OUT/FAMILY/dataset); the models and comparison of each
-held-out family go to OUT/holdout-FAMILY.
+--holdout: after the per-family runs, each named family in turn is held out: a CVAE and an
+experience library are trained on the labelled training sets of every other family of --families and
+compared on the held-out family's test set (a family never seen in training; compare.py
+--holdout-family). The models and comparison of each held-out family go to OUT/holdout-FAMILY.
 """
 
 from __future__ import annotations
@@ -54,11 +53,13 @@ def label(sets: dict, where: Path, args, checker) -> Path:
     return where
 
 
-def run_family(family: str, args, robot, checker) -> dict:
+def run_family(family: str, args, robot, checker, made: dict, labelled: dict) -> dict:
+    """The family's sets, labels, models and comparison (its sets and dataset folder also go into
+    ``made`` and ``labelled``, for --holdout)."""
     spec = ProblemSpec.for_family(family, start=args.start)
     folder = Path(args.out) / family
-    sets = make_sets(family, args, robot, checker)
-    label(sets, folder / "model" / "dataset", args, checker)
+    sets = made[family] = make_sets(family, args, robot, checker)
+    labelled[family] = label(sets, folder / "model" / "dataset", args, checker)
     dataset = load_dataset(folder / "model" / "dataset")
     trained = train(dataset, robot, epochs=args.epochs, seed=0)
     learned = trained.sampler
@@ -145,15 +146,13 @@ def main(argv: list[str] | None = None) -> int:
     args.labelling = labelling_or_fail(args)
     robot = Robot.load()
     summary = {"machine": machine_info(), "families": {}, "holdout": {}}
+    sets, datasets = {}, {}
     with make_checker(robot, backend=args.backend) as checker:
-        if held:
-            sets = {f: make_sets(f, args, robot, checker) for f in families}
-            datasets = {f: label(sets[f], Path(args.out) / f / "dataset", args, checker) for f in families}
-            for family in held:
-                summary["holdout"][family] = run_holdout(family, families, sets, datasets, args, robot, checker)
-                write_json(str(Path(args.out) / "summary.json"), summary)
-        for family in families if not held else ():
-            summary["families"][family] = run_family(family, args, robot, checker)
+        for family in families:
+            summary["families"][family] = run_family(family, args, robot, checker, sets, datasets)
+            write_json(str(Path(args.out) / "summary.json"), summary)
+        for family in held:
+            summary["holdout"][family] = run_holdout(family, families, sets, datasets, args, robot, checker)
             write_json(str(Path(args.out) / "summary.json"), summary)
     print(f"wrote {Path(args.out) / 'summary.json'}")
     return 0
