@@ -80,7 +80,8 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
     """Label the first ``count`` problems of ``problem_set`` with ``planner`` (up to ``seeds`` runs of
     ``time_limit`` s each, planner seeds ``scene seed + k``, until one solves it) into a dataset folder
     ``out`` (``learning.dataset``'s layout, so ``load_dataset`` reads it); the manifest's
-    ``unlabelled`` lists the blocked problems no run solved (count, indices, problem files). With
+    ``unlabelled`` lists the blocked problems no run solved (count, their indices in the set, problem
+    files). With
     ``object_poses`` each problem also records the poses of the family's objects (every object of the
     first problem's scene but the floor and pedestal; ``learning.encoding.object_pose_features``), and
     a sampler trained on it reads them beside the grid. With ``blocked_only`` (default) only problems
@@ -129,7 +130,7 @@ def make_set_dataset(problem_set: ProblemSet, out: str | os.PathLike, checker, c
     records = list(iter_problems(out))
     solved = sum(1 for r in records if r["solved"])
     missed = [int(r["index"]) for r in records if bool(r["found"]) and not bool(r["solved"])]
-    unlabelled = {"count": len(missed), "blocked": sum(blocked), "indices": missed,
+    unlabelled = {"count": len(missed), "blocked": sum(blocked), "indices": [chosen[k].index for k in missed],
                   "files": [chosen[k].source for k in missed]}
     _atomic_json(out / "dataset.json", {**manifest, "complete": True, "hash": dataset_hash(out), "solved": solved,
                                          "unlabelled": unlabelled, "seconds": time.perf_counter() - started})
