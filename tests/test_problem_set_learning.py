@@ -139,3 +139,14 @@ def test_object_pose_features_travel_from_dataset_to_model_file(sets, tmp_path):
     np.testing.assert_allclose(again.encode(scene), dataset.occupancy[0], atol=1e-6)
     q = again.sample(16, problem_set.problems[first].start, problem_set.problems[first].goal, scene)
     assert q.shape == (16, 6) and np.all(q > robot.lower) and np.all(q < robot.upper)
+
+
+def test_a_held_out_family_must_be_one_the_models_never_saw():
+    from types import SimpleNamespace
+
+    from learning.problem_set_learning import check_unseen_family
+
+    trained = SimpleNamespace(family="bookshelf_tall+box")
+    check_unseen_family(trained, SimpleNamespace(family="table_under_pick"))  # unseen: fine
+    with pytest.raises(ValueError, match="trained on family 'box'"):
+        check_unseen_family(trained, SimpleNamespace(family="box"), "experience library")
