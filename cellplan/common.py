@@ -181,3 +181,53 @@ def progress_line(label: str, seconds: float | None, enabled: bool = True, every
             thread.join()
         bar.n = elapsed()
         bar.close()
+
+
+# ------------------------------------------------------------------------ labelling of problem sets
+def add_labelling_arguments(parser) -> None:
+    """--label-planner, --label-time, --label-seeds: how blocked training problems are labelled
+    (``learning.problem_set_learning.Labelling``)."""
+    parser.add_argument("--label-planner", default="RRTConnect", metavar="PLANNER",
+                        help="planner that labels the blocked training problems (RRTConnect, BITstar, ...; default RRTConnect)")
+    parser.add_argument("--label-time", type=float, default=2.0, metavar="S", help="seconds per labelling run (default 2)")
+    parser.add_argument("--label-seeds", type=int, default=1, metavar="K",
+                        help="labelling runs per problem, seeds 0..K-1, until one solves it (default 1)")
+
+
+def labelling_or_fail(args):
+    """The ``Labelling`` of --label-planner/--label-time/--label-seeds, or one sentence and exit 1."""
+    from learning.problems import Labelling
+    from planners import PLANNERS
+
+    if args.label_planner not in PLANNERS:
+        fail(f"--label-planner {args.label_planner!r} is not a planner; choose one of {', '.join(PLANNERS)}")
+    try:
+        return Labelling(args.label_planner, args.label_time, args.label_seeds)
+    except ValueError as exc:
+        fail(f"--label-time/--label-seeds: {exc}")
+
+
+# ------------------------------------------------------------------------------- timed comparisons
+def one_blas_thread() -> int:
+    """Limit the OpenBLAS libraries of numpy and scipy to one thread in this process (returns how many
+    were set). For the commands that time methods one after another on a shared machine: OpenBLAS's
+    idle threads keep spinning after a call, taking the core from whatever runs next, so a method
+    timed after a numpy-heavy one (a CVAE's scene code, say) was slowed by the one before it (on a
+    2-core machine: 2-4x for the lazy roadmap after CVAE-PRM). numpy is loaded before any command
+    runs, so the environment variable would come too late; this calls OpenBLAS's own setter."""
+    import ctypes
+    import glob
+
+    import numpy
+
+    site = os.path.dirname(os.path.dirname(numpy.__file__))
+    done = 0
+    for path in glob.glob(os.path.join(site, "numpy.libs", "*openblas*")) + glob.glob(os.path.join(site, "scipy.libs", "*openblas*")):
+        library = ctypes.CDLL(path)
+        for name in ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads", "openblas_set_num_threads"):
+            setter = getattr(library, name, None)
+            if setter is not None:
+                setter(1)
+                done += 1
+                break
+    return done
