@@ -220,6 +220,7 @@ class Setup:
     resolution: float  # rad
     fraction: float  # of the space's maximum extent, as OMPL takes it
     validator: EdgeValidator | None = None  # the whole-edge validator, when installed
+    projection: ob.ProjectionEvaluator | None = None  # reads states for a checker's ``state_callbacks``
     settings: dict = field(default_factory=dict)  # (planner name, parameters) -> declared_params after set-up
 
     def planner_settings(self, planner, name: str, params) -> dict[str, str]:
@@ -241,14 +242,16 @@ class Setup:
         (nanobind reports objects alive at interpreter exit as leaks)."""
         with contextlib.suppress(Exception):
             self.ss.clear()
-        self.ss = self.space = self.si = self.objective = self.validator = None  # type: ignore[assignment]
+        self.ss = self.space = self.si = self.objective = self.validator = self.projection = None  # type: ignore[assignment]
 
 
 def make_setup(checker: CollisionChecker, resolution: float = PLANNING_RESOLUTION, optimize: bool = False,
                planner: str | None = None, edge_checks: bool | None = None) -> Setup:
     """SimpleSetup over ``checker`` (any ``envs.CollisionChecker``): bounds = its robot's joint limits,
     validity = ``checker.is_valid``, motion checks every ``resolution`` rad of joint-space distance,
-    path-length objective.
+    path-length objective. A checker with ``state_callbacks`` (the fast backend) answers OMPL through
+    them: each state read by an identity projection into a float64 buffer, one compiled call per
+    callback, and ``checkMotion`` leaving its first state unchecked, as OMPL's own validator does.
 
     ``edge_checks``: check each edge in one call (``planners.motion_validator.EdgeValidator``) instead
     of OMPL's per-state callbacks; None (default) means: when the checker declares whole-edge checks
@@ -259,8 +262,14 @@ def make_setup(checker: CollisionChecker, resolution: float = PLANNING_RESOLUTIO
     setup = bounded_setup(robot.lower, robot.upper, checker.is_valid, resolution, optimize)
     if edge_checks is None:
         edge_checks = checker.abilities.edge_checks
+    motion = None
+    callbacks = getattr(checker, "state_callbacks", None)
+    if callbacks is not None:  # the fast backend's lean callbacks: OMPL's states read by an identity projection
+        setup.projection = ob.RealVectorIdentityProjectionEvaluator(setup.space)
+        is_valid_state, motion = callbacks(setup.projection.project, float(resolution))
+        setup.ss.setStateValidityChecker(is_valid_state)
     if edge_checks and planner not in LAST_VALID_PLANNERS:
-        setup.validator = EdgeValidator(setup.si, checker, float(resolution), robot.dof)
+        setup.validator = EdgeValidator(setup.si, checker, float(resolution), robot.dof, motion)
         setup.si.setMotionValidator(setup.validator)
     return setup
 

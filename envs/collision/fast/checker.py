@@ -108,6 +108,8 @@ class FastChecker:
         kernels.check_one(home, *self._args)
         kernels.check_edge(home, home, 1.0, *self._args)
         kernels.check_segment(home, home, 1.0, *self._args)
+        kernels.packed_check(home, self._F, self._I)
+        kernels.packed_motion(home, home, 1.0, self._F, self._I)
 
     # ------------------------------------------------------------------ building
     def set_scene(self, scene: Scene | str) -> None:
@@ -125,6 +127,7 @@ class FastChecker:
         self._scene_args = (sg.kind, sg.radius, sg.rot, sg.center, sg.dims, sg.vstart + offset, sg.vcount,
                             self._verts, sg.lo, sg.hi)
         self._args = self._robot_args + self._scene_args + (self.margin,)
+        self._F, self._I = kernels.pack(self._args)
         self.scene = scene
 
     def _check_base_clear(self, scene: Scene, sg: SceneGeometry, verts: np.ndarray, offset: int) -> None:
@@ -227,6 +230,34 @@ class FastChecker:
         valid, count = kernels.check_edge(np.array(q0, dtype=float), np.array(q1, dtype=float), resolution, *self._args)
         self.checks += count
         return bool(valid)
+
+    def state_callbacks(self, read, resolution: float):
+        """The two callbacks a planner calls hundreds of times a plan, lean: ``(is_valid_state,
+        check_motion)``. ``read(state, out)`` writes a planner state's n joint values (rad) into the
+        float64 array ``out`` (OMPL: an identity projection's ``project``); ``is_valid_state(state)`` is
+        ``is_valid`` of it, ``check_motion(s1, s2)`` OMPL's ``checkMotion``: the states of ``edge_valid``
+        (ceil(|s2 - s1| / ``resolution``) segments, rad), raked, with ``s1`` assumed valid (OMPL's own
+        validator assumes it too) and not checked again. Each call is one compiled call on the packed
+        arrays (``kernels.pack``: two arrays instead of 22, with preallocated scratch), so numba's
+        dispatch costs a fraction of ``is_valid``'s. The states must be finite (a planner's are); the
+        callbacks follow ``set_scene``."""
+        a, b = np.empty(self._n), np.empty(self._n)
+        check, motion, valid = kernels.packed_check, kernels.packed_motion, kernels.VALID
+        resolution = float(resolution)
+
+        def is_valid_state(state) -> bool:
+            read(state, a)
+            self.checks += 1
+            return check(a, self._F, self._I) == valid
+
+        def check_motion(s1, s2) -> bool:
+            read(s1, a)
+            read(s2, b)
+            count = motion(a, b, resolution, self._F, self._I)
+            self.checks += abs(count)
+            return count > 0
+
+        return is_valid_state, check_motion
 
     def motions_valid(self, A, B, steps) -> np.ndarray:
         """Whether each straight motion ``A[j] -> B[j]`` ((m, n) finite rad) is valid at ``steps[j]`` + 1

@@ -214,6 +214,24 @@ def gjk(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, radius, decide, W
     With ``decide`` it stops as soon as the comparison with ``radius`` is settled (lower >= radius:
     apart; upper < radius: colliding). upper = 0 means the cores intersect. ``W`` (8, 3) and ``keep``
     (8,) are scratch."""
+    lower, upper, _, _, _ = gjk_axis(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, radius, decide, W, keep)
+    return lower, upper
+
+
+@njit(cache=True)
+def axis_bound(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, keep, vx, vy, vz):
+    """GJK's separating-plane lower bound (m) on the distance between core ``iA`` and core ``iB`` along
+    the direction (vx, vy, vz) (from B towards A, any length > 0): (v . (support_A(-v) - support_B(v))) / |v|.
+    A mesh hull's climb starts at ``keep[6]`` (A) / ``keep[7]`` (B) and leaves its answer there."""
+    ax, ay, az = support(kA, CA, RA, DA, iA, verts, 0, 0, keep, 6, -vx, -vy, -vz)
+    bx, by, bz = support(kB, CB, RB, DB, iB, verts, v0, vn, keep, 7, vx, vy, vz)
+    return (vx * (ax - bx) + vy * (ay - by) + vz * (az - bz)) / math.sqrt(vx * vx + vy * vy + vz * vz)
+
+
+@njit(cache=True)
+def gjk_axis(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, radius, decide, W, keep):
+    """``gjk``, and the last search direction (vx, vy, vz): when the lower bound settles the pair apart
+    it is the direction whose separating plane proved it (``axis_bound`` along it gives that bound)."""
     vx, vy, vz = CA[iA, 0] - CB[iB, 0], CA[iA, 1] - CB[iB, 1], CA[iA, 2] - CB[iB, 2]
     if vx * vx + vy * vy + vz * vz < 1e-24:
         vx, vy, vz = 1.0, 0.0, 0.0
@@ -229,20 +247,21 @@ def gjk(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, radius, decide, W
         if bound > lower:
             lower = bound
         if decide and lower >= radius:
-            return lower, upper
+            return lower, upper, vx, vy, vz
         if upper - lower <= GJK_TOL:
-            return lower, upper
+            return lower, upper, vx, vy, vz
         W[n, 0], W[n, 1], W[n, 2] = wx, wy, wz
+        px, py, pz = vx, vy, vz
         vx, vy, vz, n = _closest(W, n + 1, keep)
         dist = math.sqrt(vx * vx + vy * vy + vz * vz)
         if n == 4 or dist < 1e-12:
-            return min(lower, 0.0), 0.0
+            return min(lower, 0.0), 0.0, px, py, pz
         if dist >= upper:  # no progress: converged to round-off
-            return lower, upper
+            return lower, upper, px, py, pz
         upper = dist
         if decide and upper < radius:
-            return lower, upper
-    return lower, upper
+            return lower, upper, vx, vy, vz
+    return lower, upper, vx, vy, vz
 
 
 @njit(cache=True, inline="always")

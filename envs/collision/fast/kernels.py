@@ -18,11 +18,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import carray, njit, prange, types
+from numba.extending import intrinsic
 
 from envs.collision.fast.chain import chain_frames
 from envs.collision.fast.geometry import KIND_POINT as POINT
-from envs.collision.fast.gjk import BOX, CYLINDER, HULL, MESH, SEGMENT, collides, gjk
+from envs.collision.fast.gjk import BOX, CYLINDER, GJK_TOL, HULL, MESH, SEGMENT, axis_bound, collides, gjk, gjk_axis
 
 VALID, LIMITS, SCENE, SELF = 0, 1, 2, 3
 
@@ -251,6 +252,16 @@ def _apart(box, s, lo, hi, o, margin):
 @njit(cache=True)
 def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
           skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box):
+    """``check_with_axes`` without remembered axes: the result code of ``q`` from ``q`` and the
+    scene alone."""
+    return check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                           scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, None, None)
+
+
+@njit(cache=True)
+def check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                    skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                    L, C, R, W, keep, box, axes, hint):
     """Result code (``VALID``, ``LIMITS``, ``SCENE``, ``SELF``) of configuration ``q``; ``L``, ``C``,
     ``R``, ``W``, ``keep``, ``box`` are scratch arrays (see ``scratch``).
 
@@ -259,7 +270,16 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
     or sphere against a box, GJK otherwise (a cylinder or mesh hull after its bounding capsule
     against a box, ``capsule_of``). Self pairs: bounding spheres, then closed-form distances for
     capsule/sphere pairs and a box against a capsule or sphere, GJK otherwise (after the two shapes'
-    bounding capsules)."""
+    bounding capsules).
+
+    ``axes`` ((S O + P, 3) or None) and ``hint`` ((S O + P, 2) int or None): per pair (scene pair
+    s O + o, then self pair S O + p) the direction whose separating plane last proved it apart (zeros:
+    none yet) and where its mesh hulls' support climbs ended. Before GJK, a pair whose remembered
+    direction still proves it apart by ``GJK_TOL`` more than asked is skipped: consecutive
+    configurations of a plan are close, so one plane often separates a pair for many of them. Any
+    direction's plane gives a true lower bound, and GJK settles every pair apart by more than its
+    tolerance, so the code is the same with or without them (within 1e-7 m of a contact at most)."""
+    O = skind.shape[0]
     for i in range(q.shape[0]):
         if not (lower[i] <= q[i] <= upper[i]):
             return LIMITS
@@ -285,6 +305,18 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
                 h, c = capsule_of(kind, radius, dims, s)
                 if h >= 0.0 and axis_box_distance(C, R, h, s, scenter, srot, sdims, o, W[:, 0]) >= c + sradius[o] + margin:
                     continue  # the shape's bounding capsule is clear of the box
+            if axes is not None:
+                row = s * O + o
+                if _remembered_apart(axes, hint, row, kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o,
+                                     verts, vstart[o], vcount[o], keep, r):
+                    continue
+                lo, up, vx, vy, vz = gjk_axis(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts,
+                                              vstart[o], vcount[o], r, True, W, keep)
+                if collides(lo, up, r):
+                    return SCENE
+                axes[row, 0], axes[row, 1], axes[row, 2] = vx, vy, vz
+                hint[row, 0], hint[row, 1] = keep[6], keep[7]
+                continue
             lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
                          True, W, keep)
             if collides(lo, up, r):
@@ -308,10 +340,33 @@ def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
         ht, ct = capsule_of(kind, radius, dims, t)
         if hs >= 0.0 and ht >= 0.0 and axes_distance(C, R, s, hs, t, ht) >= cs + ct + margin:
             continue  # their bounding capsules are apart
+        if axes is not None:
+            row = link.shape[0] * O + p
+            if _remembered_apart(axes, hint, row, kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, keep, r):
+                continue
+            lo, up, vx, vy, vz = gjk_axis(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
+            if collides(lo, up, r):
+                return SELF
+            axes[row, 0], axes[row, 1], axes[row, 2] = vx, vy, vz
+            hint[row, 0], hint[row, 1] = keep[6], keep[7]
+            continue
         lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
         if collides(lo, up, r):
             return SELF
     return VALID
+
+
+@njit(cache=True, inline="always")
+def _remembered_apart(axes, hint, row, kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, keep, r):
+    """Whether pair ``row``'s remembered direction (``check_with_axes``) proves it at least
+    ``r`` + ``GJK_TOL`` apart (m); its climbs start where they last ended and leave their ends."""
+    vx, vy, vz = axes[row, 0], axes[row, 1], axes[row, 2]
+    if vx == 0.0 and vy == 0.0 and vz == 0.0:
+        return False
+    keep[6], keep[7] = hint[row, 0], hint[row, 1]
+    apart = axis_bound(kA, CA, RA, DA, iA, kB, CB, RB, DB, iB, verts, v0, vn, keep, vx, vy, vz) >= r + GJK_TOL
+    hint[row, 0], hint[row, 1] = keep[6], keep[7]
+    return apart
 
 
 @njit(cache=True)
@@ -373,25 +428,39 @@ def raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims,
                  skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
                  L, C, R, W, keep, box, q):
     """``check_motion`` with the caller's scratch arrays (``scratch``, and ``q`` (n,))."""
+    return raked_from(0, a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
+                      srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q,
+                      None, None)
+
+
+@njit(cache=True)
+def raked_from(first, a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+               skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+               L, C, R, W, keep, box, q, axes, hint):
+    """``raked_motion``, the end ``a`` left unchecked when ``first`` is 1 (OMPL's ``checkMotion``
+    assumes its first state valid), each state checked by ``check_with_axes`` with ``axes`` and
+    ``hint`` (None: ``check``)."""
     count = 0
     stride = 1
     while stride * 2 < steps:
         stride *= 2
-    for end in range(2):
+    for end in range(first, 2):
         kk = 0 if end == 0 else steps
         for i in range(a.shape[0]):
             q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
         count += 1
-        if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
-                 scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+        if check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                           scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, axes,
+                           hint) != VALID:
             return False, count
     while stride >= 1:
         for kk in range(stride, steps, 2 * stride):
             for i in range(a.shape[0]):
                 q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
             count += 1
-            if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
-                     scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+            if check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
+                               srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box,
+                               axes, hint) != VALID:
                 return False, count
         stride //= 2
     return True, count
@@ -496,3 +565,124 @@ def check_motions(A, B, steps, out, dh, lower, upper, link, kind, radius, local,
         out[j] = valid
         total += count
     return total
+
+
+# ---------------------------------------------------------------------- packed arguments
+# One call from Python pays numba's dispatch per argument (typing and unboxing each array: about as
+# much as a whole configuration check for the 22 arrays above), so the callbacks OMPL makes hundreds
+# of times a plan take the arrays packed into one float64 and one int64 array (``pack``), with the
+# scratch arrays inside, and unpack them as views in compiled code.
+
+_FLOAT_PARTS = ("dh", "lower", "upper", "radius", "local", "dims", "bound", "sradius", "srot", "scenter", "sdims",
+                "verts", "slo", "shi", "margin", "L", "C", "R", "W", "box", "q", "axes")
+_INT_PARTS = ("link", "kind", "pairs", "skind", "vstart", "vcount", "keep", "hint")
+_HEADER = 8  # n, dh columns, shapes S, dims columns, self pairs P, parts O, vertices V, vertex columns
+
+
+def pack(args: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The checker's ``args`` (``*robot``, ``*scene``, ``margin``, as ``check_one`` takes them) and
+    scratch arrays for one configuration, as (F (float64,), I (int64,)) for ``unpack``: I holds the
+    sizes, then the offsets of each float part in F, then of each int part in I."""
+    (dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+     skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin) = args
+    n, S, O = dh.shape[0], link.shape[0], skind.shape[0]
+    floats = dict(dh=dh, lower=lower, upper=upper, radius=radius, local=local, dims=dims, bound=bound,
+                  sradius=sradius, srot=srot, scenter=scenter, sdims=sdims, verts=verts, slo=slo, shi=shi,
+                  margin=np.array([margin]), L=np.zeros((n + 1, 3, 4)), C=np.zeros((S, 3)), R=np.zeros((S, 3, 3)),
+                  W=np.zeros((8, 3)), box=np.zeros((S, 6)), q=np.zeros(n), axes=np.zeros((S * O + len(pairs), 3)))
+    ints = dict(link=link, kind=kind, pairs=pairs, skind=skind, vstart=vstart, vcount=vcount,
+                keep=np.zeros(8, dtype=np.int64), hint=np.full((S * O + len(pairs), 2), -1, dtype=np.int64))
+    if sdims.shape != (O, 3) or srot.shape != (O, 3, 3) or local.shape != (S, 3, 4):
+        raise ValueError("pack: unexpected array shapes")
+    head = [n, dh.shape[1], S, dims.shape[1], pairs.shape[0], O, verts.shape[0], verts.shape[1]]
+    I_start = _HEADER + len(_FLOAT_PARTS) + len(_INT_PARTS)
+    offsets, at = [], 0
+    for name in _FLOAT_PARTS:
+        offsets.append(at)
+        at += floats[name].size
+    F = np.concatenate([np.ascontiguousarray(floats[name], dtype=np.float64).ravel() for name in _FLOAT_PARTS])
+    int_offsets, at = [], I_start
+    for name in _INT_PARTS:
+        int_offsets.append(at)
+        at += ints[name].size
+    I = np.concatenate([np.array(head + offsets + int_offsets, dtype=np.int64)]
+                       + [np.ascontiguousarray(ints[name], dtype=np.int64).ravel() for name in _INT_PARTS])
+    return F, I
+
+
+@intrinsic
+def _at(typingctx, arr, offset):
+    """A pointer to element ``offset`` of the contiguous 1-D array ``arr`` (for ``carray`` views)."""
+    sig = types.CPointer(arr.dtype)(arr, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.gep(ary.data, [args[1]])
+
+    return sig, codegen
+
+
+@njit(cache=True)
+def unpack(F, I):
+    """The arrays ``pack`` packed, as views: (dh, lower, upper, link, kind, radius, local, dims, bound,
+    pairs, skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W,
+    keep, box, q, axes, hint), in ``check_with_axes``' argument order, with ``q`` ((n,) scratch) before
+    ``axes``. The views are ``carray``s on the two arrays' memory (a few ns each; slicing and
+    reshaping cost about 100 ns a view): valid while ``F`` and ``I`` are."""
+    n, hc, S, dc, P, O, V, vc = I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7]
+    f, g = _HEADER, _HEADER + 22
+    dh = carray(_at(F, I[f]), (n, hc))
+    lower, upper = carray(_at(F, I[f + 1]), n), carray(_at(F, I[f + 2]), n)
+    radius = carray(_at(F, I[f + 3]), S)
+    local = carray(_at(F, I[f + 4]), (S, 3, 4))
+    dims = carray(_at(F, I[f + 5]), (S, dc))
+    bound = carray(_at(F, I[f + 6]), S)
+    sradius = carray(_at(F, I[f + 7]), O)
+    srot = carray(_at(F, I[f + 8]), (O, 3, 3))
+    scenter = carray(_at(F, I[f + 9]), (O, 3))
+    sdims = carray(_at(F, I[f + 10]), (O, 3))
+    verts = carray(_at(F, I[f + 11]), (V, vc))
+    slo = carray(_at(F, I[f + 12]), (O, 3))
+    shi = carray(_at(F, I[f + 13]), (O, 3))
+    margin = F[I[f + 14]]
+    L = carray(_at(F, I[f + 15]), (n + 1, 3, 4))
+    C = carray(_at(F, I[f + 16]), (S, 3))
+    R = carray(_at(F, I[f + 17]), (S, 3, 3))
+    W = carray(_at(F, I[f + 18]), (8, 3))
+    box = carray(_at(F, I[f + 19]), (S, 6))
+    q = carray(_at(F, I[f + 20]), n)
+    axes = carray(_at(F, I[f + 21]), (S * O + P, 3))
+    link, kind = carray(_at(I, I[g]), S), carray(_at(I, I[g + 1]), S)
+    pairs = carray(_at(I, I[g + 2]), (P, 2))
+    skind, vstart, vcount = carray(_at(I, I[g + 3]), O), carray(_at(I, I[g + 4]), O), carray(_at(I, I[g + 5]), O)
+    keep = carray(_at(I, I[g + 6]), 8)
+    hint = carray(_at(I, I[g + 7]), (S * O + P, 2))
+    return (dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
+            vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q, axes, hint)
+
+
+@njit(cache=True)
+def packed_check(q, F, I):
+    """``check`` of configuration ``q`` ((n,) rad) on packed arrays (``pack``): its result code."""
+    (dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
+     vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, _, axes, hint) = unpack(F, I)
+    return check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                           scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, axes, hint)
+
+
+@njit(cache=True)
+def packed_motion(a, b, resolution, F, I):
+    """OMPL's ``checkMotion(a, b)`` on packed arrays (``pack``): the states of ``check_edge``
+    (ceil(|b - a| / resolution) segments, Euclidean, rad), raked, with ``a`` assumed valid and left
+    unchecked, as OMPL's own validator assumes. Returns the states checked, negated when the motion is
+    invalid."""
+    (dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
+     vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q, axes, hint) = unpack(F, I)
+    total = 0.0
+    for i in range(a.shape[0]):
+        total += (b[i] - a[i]) ** 2
+    steps = max(1, int(math.ceil(math.sqrt(total) / resolution)))
+    valid, count = raked_from(1, a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                              skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                              L, C, R, W, keep, box, q, axes, hint)
+    return count if valid else -count
