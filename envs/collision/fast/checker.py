@@ -14,8 +14,11 @@ overlap. PyBullet rounds box and cylinder edges by 1 mm and sweeps meshes 1 mm o
 backends differ there (the README's contract section). As in World, the fixed base never meets the
 scene, and a scene that intersects the base is refused when it is set.
 
-Every answer is a pure function of ``q`` and the scene: nothing is cached between calls, so answers
-never depend on the order of calls. The first use in a fresh checkout compiles the kernels (about
+Every answer is a function of ``q`` and the scene alone. The planners' callbacks (``state_callbacks``)
+remember, per pair of solids, the direction that last separated them and the pair that last collided,
+but only to try them first: a pair is passed over only when that direction proves it apart, or called
+colliding only when a hull vertex proves it, in both cases by GJK's tolerance (1e-7 m) beyond the
+decision, so their verdicts are ``is_valid``'s whatever came before. The first use in a fresh checkout compiles the kernels (about
 20 s, see the README); later processes load them from numba's on-disk cache in well under a second.
 """
 
