@@ -252,16 +252,6 @@ def _apart(box, s, lo, hi, o, margin):
 @njit(cache=True)
 def check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
           skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box):
-    """``check_with_axes`` without remembered axes: the result code of ``q`` from ``q`` and the
-    scene alone."""
-    return check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
-                           scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, None, None)
-
-
-@njit(cache=True)
-def check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
-                    skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
-                    L, C, R, W, keep, box, axes, hint):
     """Result code (``VALID``, ``LIMITS``, ``SCENE``, ``SELF``) of configuration ``q``; ``L``, ``C``,
     ``R``, ``W``, ``keep``, ``box`` are scratch arrays (see ``scratch``).
 
@@ -270,19 +260,77 @@ def check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound,
     or sphere against a box, GJK otherwise (a cylinder or mesh hull after its bounding capsule
     against a box, ``capsule_of``). Self pairs: bounding spheres, then closed-form distances for
     capsule/sphere pairs and a box against a capsule or sphere, GJK otherwise (after the two shapes'
-    bounding capsules).
+    bounding capsules)."""
+    for i in range(q.shape[0]):
+        if not (lower[i] <= q[i] <= upper[i]):
+            return LIMITS
+    link_frames(q, dh, L)
+    pose_shapes(L, link, local, C, R, kind)
+    ax, ay, az, bx, by, bz = shape_boxes(link, bound, C, box)
+    for o in range(skind.shape[0]):
+        if (ax - shi[o, 0] >= margin or slo[o, 0] - bx >= margin or ay - shi[o, 1] >= margin
+                or slo[o, 1] - by >= margin or az - shi[o, 2] >= margin or slo[o, 2] - bz >= margin):
+            continue
+        for s in range(link.shape[0]):
+            if link[s] == 0 or _apart(box, s, slo, shi, o, margin):
+                continue  # the fixed base never meets the scene (the world refuses such scenes)
+            if point_part_distance(C[s, 0], C[s, 1], C[s, 2], o, skind, sradius, srot, scenter, sdims, slo,
+                                   shi) >= bound[s] + margin:
+                continue
+            r = radius[s] + sradius[o] + margin
+            if kind[s] <= SEGMENT and skind[o] == BOX:
+                if segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0]) < r:
+                    return SCENE
+                continue
+            if skind[o] == BOX:
+                h, c = capsule_of(kind, radius, dims, s)
+                if h >= 0.0 and axis_box_distance(C, R, h, s, scenter, srot, sdims, o, W[:, 0]) >= c + sradius[o] + margin:
+                    continue  # the shape's bounding capsule is clear of the box
+            lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
+                         True, W, keep)
+            if collides(lo, up, r):
+                return SCENE
+    for p in range(pairs.shape[0]):
+        s, t = pairs[p, 0], pairs[p, 1]
+        dx, dy, dz = C[s, 0] - C[t, 0], C[s, 1] - C[t, 1], C[s, 2] - C[t, 2]
+        reach = bound[s] + bound[t] + margin
+        if dx * dx + dy * dy + dz * dz >= reach * reach:
+            continue
+        r = radius[s] + radius[t] + margin
+        if kind[s] <= SEGMENT and kind[t] <= SEGMENT:
+            if segment_distance(C, R, dims, kind, s, t) < r:
+                return SELF
+            continue
+        if kind[s] == BOX and kind[t] <= SEGMENT:
+            if segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0]) < r:
+                return SELF
+            continue
+        hs, cs = capsule_of(kind, radius, dims, s)
+        ht, ct = capsule_of(kind, radius, dims, t)
+        if hs >= 0.0 and ht >= 0.0 and axes_distance(C, R, s, hs, t, ht) >= cs + ct + margin:
+            continue  # their bounding capsules are apart
+        lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
+        if collides(lo, up, r):
+            return SELF
+    return VALID
 
-    ``axes`` ((S O + P, 3) or None) and ``hint`` ((S O + P + 1, 2) int or None): per pair (scene pair
-    s O + o, then self pair S O + p) the direction whose separating plane last proved it apart (zeros:
-    none yet) and where its mesh hulls' support climbs ended; the last row holds the pair that
-    collided last (-1: none). With them, that pair is tested first, and before GJK a pair whose
-    remembered direction still proves it apart by ``GJK_TOL`` more than asked is skipped, and a mesh
-    whose vertex deepest along that direction lies within reach of a box collides: consecutive
-    configurations of a plan are close, so one plane often separates a pair for many of them. Both are
-    proofs (any direction's plane gives a true lower bound; a hull's vertex is on the hull) with
-    ``GJK_TOL`` to spare, and GJK settles every pair farther than its tolerance from the decision the
-    same way, so ``VALID`` or not is what ``check`` answers (where a pair lies within 1e-7 m of its
-    decision GJK's own path may differ); a configuration colliding both ways may be named either."""
+
+@njit(cache=True)
+def check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs,
+                    skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
+                    L, C, R, W, keep, box, axes, hint):
+    """``check``'s result code of ``q``, its tests in its order, with memory for the planners' callbacks
+    (``packed_check``, ``packed_motion``; ``check`` itself, for batches and paths, has none).
+
+    ``axes`` ((S O + P, 3)) and ``hint`` ((S O + P, 2) int): per pair (scene pair s O + o, then self
+    pair S O + p) the direction whose separating plane last proved it apart (zeros: none yet) and
+    where its mesh hulls' support climbs ended. Before GJK, a pair whose remembered direction still
+    proves it apart by ``GJK_TOL`` more than asked is passed over, and a mesh whose vertex deepest
+    along it lies within reach of a box collides: consecutive configurations of a plan are close, so
+    one plane often separates a pair for many of them. Both are proofs (any direction's plane gives a
+    true lower bound; a hull's vertex is on the hull) with ``GJK_TOL`` to spare, and GJK decides every
+    pair farther than its tolerance from the decision the same way, so the code is ``check``'s (where
+    a pair lies within 1e-7 m of its decision, GJK's own path may differ)."""
     O = skind.shape[0]
     for i in range(q.shape[0]):
         if not (lower[i] <= q[i] <= upper[i]):
@@ -290,106 +338,66 @@ def check_with_axes(q, dh, lower, upper, link, kind, radius, local, dims, bound,
     link_frames(q, dh, L)
     pose_shapes(L, link, local, C, R, kind)
     ax, ay, az, bx, by, bz = shape_boxes(link, bound, C, box)
-    scene_rows = link.shape[0] * O
-    if axes is not None:  # the pair that collided last first: consecutive configurations often share it
-        last = hint[hint.shape[0] - 1, 0]
-        if 0 <= last < scene_rows:
-            if _scene_pair_collides(last // O, last % O, kind, radius, dims, bound, C, R, skind, sradius, srot,
-                                    scenter, sdims, vstart, vcount, verts, slo, shi, margin, W, keep, box, axes, hint):
-                return SCENE
-        elif last >= scene_rows:
-            if _self_pair_collides(last - scene_rows, pairs, kind, radius, dims, bound, C, R, verts, margin, W, keep,
-                                   axes, hint, scene_rows):
-                return SELF
     for o in range(skind.shape[0]):
         if (ax - shi[o, 0] >= margin or slo[o, 0] - bx >= margin or ay - shi[o, 1] >= margin
                 or slo[o, 1] - by >= margin or az - shi[o, 2] >= margin or slo[o, 2] - bz >= margin):
             continue
         for s in range(link.shape[0]):
-            if link[s] == 0:
+            if link[s] == 0 or _apart(box, s, slo, shi, o, margin):
                 continue  # the fixed base never meets the scene (the world refuses such scenes)
-            if _scene_pair_collides(s, o, kind, radius, dims, bound, C, R, skind, sradius, srot, scenter, sdims, vstart,
-                                    vcount, verts, slo, shi, margin, W, keep, box, axes, hint):
-                if axes is not None:
-                    hint[hint.shape[0] - 1, 0] = s * O + o
+            if point_part_distance(C[s, 0], C[s, 1], C[s, 2], o, skind, sradius, srot, scenter, sdims, slo,
+                                   shi) >= bound[s] + margin:
+                continue
+            r = radius[s] + sradius[o] + margin
+            if kind[s] <= SEGMENT and skind[o] == BOX:
+                if segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0]) < r:
+                    return SCENE
+                continue
+            if skind[o] == BOX:
+                h, c = capsule_of(kind, radius, dims, s)
+                if h >= 0.0 and axis_box_distance(C, R, h, s, scenter, srot, sdims, o, W[:, 0]) >= c + sradius[o] + margin:
+                    continue  # the shape's bounding capsule is clear of the box
+            row = s * O + o
+            if _remembered_apart(axes, hint, row, kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o,
+                                 verts, vstart[o], vcount[o], keep, r):
+                continue
+            if kind[s] == MESH and skind[o] == BOX and hint[row, 0] >= 0 and _vertex_in_box(
+                    C, R, s, verts, hint[row, 0], scenter, srot, sdims, o, r):
                 return SCENE
+            lo, up, vx, vy, vz = gjk_axis(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts,
+                                          vstart[o], vcount[o], r, True, W, keep)
+            if collides(lo, up, r):
+                return SCENE
+            axes[row, 0], axes[row, 1], axes[row, 2] = vx, vy, vz
+            hint[row, 0], hint[row, 1] = keep[6], keep[7]
     for p in range(pairs.shape[0]):
-        if _self_pair_collides(p, pairs, kind, radius, dims, bound, C, R, verts, margin, W, keep, axes, hint,
-                               scene_rows):
-            if axes is not None:
-                hint[hint.shape[0] - 1, 0] = scene_rows + p
-            return SELF
-    return VALID
-
-
-@njit(cache=True)
-def _scene_pair_collides(s, o, kind, radius, dims, bound, C, R, skind, sradius, srot, scenter, sdims, vstart, vcount,
-                         verts, slo, shi, margin, W, keep, box, axes, hint):
-    """Whether moving robot shape ``s`` and scene part ``o`` collide (``check_with_axes``' tests in
-    order; with ``axes`` and ``hint`` (row s O + o) the remembered direction first, then whether the
-    mesh vertex deepest along it lies in a box part, then GJK, remembering its direction)."""
-    if _apart(box, s, slo, shi, o, margin):
-        return False
-    if point_part_distance(C[s, 0], C[s, 1], C[s, 2], o, skind, sradius, srot, scenter, sdims, slo,
-                           shi) >= bound[s] + margin:
-        return False
-    r = radius[s] + sradius[o] + margin
-    if kind[s] <= SEGMENT and skind[o] == BOX:
-        return segment_box_distance(C, R, dims, kind, s, scenter, srot, sdims, o, W[:, 0]) < r
-    if skind[o] == BOX:
-        h, c = capsule_of(kind, radius, dims, s)
-        if h >= 0.0 and axis_box_distance(C, R, h, s, scenter, srot, sdims, o, W[:, 0]) >= c + sradius[o] + margin:
-            return False  # the shape's bounding capsule is clear of the box
-    if axes is not None:
-        row = s * skind.shape[0] + o
-        if _remembered_apart(axes, hint, row, kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o,
-                             verts, vstart[o], vcount[o], keep, r):
-            return False
-        if kind[s] == MESH and skind[o] == BOX and hint[row, 0] >= 0 and _vertex_in_box(
-                C, R, s, verts, hint[row, 0], scenter, srot, sdims, o, r):
-            return True
-        lo, up, vx, vy, vz = gjk_axis(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts,
-                                      vstart[o], vcount[o], r, True, W, keep)
-        if collides(lo, up, r):
-            return True
-        axes[row, 0], axes[row, 1], axes[row, 2] = vx, vy, vz
-        hint[row, 0], hint[row, 1] = keep[6], keep[7]
-        return False
-    lo, up = gjk(kind[s], C, R, dims, s, skind[o], scenter, srot, sdims, o, verts, vstart[o], vcount[o], r,
-                 True, W, keep)
-    return collides(lo, up, r)
-
-
-@njit(cache=True)
-def _self_pair_collides(p, pairs, kind, radius, dims, bound, C, R, verts, margin, W, keep, axes, hint, scene_rows):
-    """Whether self pair ``p`` collides (``check_with_axes``' tests in order; with ``axes`` and ``hint``
-    (row ``scene_rows`` + p) the remembered direction before GJK, remembering GJK's)."""
-    s, t = pairs[p, 0], pairs[p, 1]
-    dx, dy, dz = C[s, 0] - C[t, 0], C[s, 1] - C[t, 1], C[s, 2] - C[t, 2]
-    reach = bound[s] + bound[t] + margin
-    if dx * dx + dy * dy + dz * dz >= reach * reach:
-        return False
-    r = radius[s] + radius[t] + margin
-    if kind[s] <= SEGMENT and kind[t] <= SEGMENT:
-        return segment_distance(C, R, dims, kind, s, t) < r
-    if kind[s] == BOX and kind[t] <= SEGMENT:
-        return segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0]) < r
-    hs, cs = capsule_of(kind, radius, dims, s)
-    ht, ct = capsule_of(kind, radius, dims, t)
-    if hs >= 0.0 and ht >= 0.0 and axes_distance(C, R, s, hs, t, ht) >= cs + ct + margin:
-        return False  # their bounding capsules are apart
-    if axes is not None:
-        row = scene_rows + p
+        s, t = pairs[p, 0], pairs[p, 1]
+        dx, dy, dz = C[s, 0] - C[t, 0], C[s, 1] - C[t, 1], C[s, 2] - C[t, 2]
+        reach = bound[s] + bound[t] + margin
+        if dx * dx + dy * dy + dz * dz >= reach * reach:
+            continue
+        r = radius[s] + radius[t] + margin
+        if kind[s] <= SEGMENT and kind[t] <= SEGMENT:
+            if segment_distance(C, R, dims, kind, s, t) < r:
+                return SELF
+            continue
+        if kind[s] == BOX and kind[t] <= SEGMENT:
+            if segment_box_distance(C, R, dims, kind, t, C, R, dims, s, W[:, 0]) < r:
+                return SELF
+            continue
+        hs, cs = capsule_of(kind, radius, dims, s)
+        ht, ct = capsule_of(kind, radius, dims, t)
+        if hs >= 0.0 and ht >= 0.0 and axes_distance(C, R, s, hs, t, ht) >= cs + ct + margin:
+            continue  # their bounding capsules are apart
+        row = link.shape[0] * O + p
         if _remembered_apart(axes, hint, row, kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, keep, r):
-            return False
+            continue
         lo, up, vx, vy, vz = gjk_axis(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
         if collides(lo, up, r):
-            return True
+            return SELF
         axes[row, 0], axes[row, 1], axes[row, 2] = vx, vy, vz
         hint[row, 0], hint[row, 1] = keep[6], keep[7]
-        return False
-    lo, up = gjk(kind[s], C, R, dims, s, kind[t], C, R, dims, t, verts, 0, 0, r, True, W, keep)
-    return collides(lo, up, r)
+    return VALID
 
 
 @njit(cache=True, inline="always")
@@ -484,9 +492,28 @@ def raked_motion(a, b, steps, dh, lower, upper, link, kind, radius, local, dims,
                  skind, sradius, srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin,
                  L, C, R, W, keep, box, q):
     """``check_motion`` with the caller's scratch arrays (``scratch``, and ``q`` (n,))."""
-    return raked_from(0, a, b, steps, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius,
-                      srot, scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q,
-                      None, None)
+    count = 0
+    stride = 1
+    while stride * 2 < steps:
+        stride *= 2
+    for end in range(2):
+        kk = 0 if end == 0 else steps
+        for i in range(a.shape[0]):
+            q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
+        count += 1
+        if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                 scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+            return False, count
+    while stride >= 1:
+        for kk in range(stride, steps, 2 * stride):
+            for i in range(a.shape[0]):
+                q[i] = a[i] + (b[i] - a[i]) * (kk / steps)
+            count += 1
+            if check(q, dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot,
+                     scenter, sdims, vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box) != VALID:
+                return False, count
+        stride //= 2
+    return True, count
 
 
 @njit(cache=True)
@@ -495,7 +522,7 @@ def raked_from(first, a, b, steps, dh, lower, upper, link, kind, radius, local, 
                L, C, R, W, keep, box, q, axes, hint):
     """``raked_motion``, the end ``a`` left unchecked when ``first`` is 1 (OMPL's ``checkMotion``
     assumes its first state valid), each state checked by ``check_with_axes`` with ``axes`` and
-    ``hint`` (None: ``check``)."""
+    ``hint``."""
     count = 0
     stride = 1
     while stride * 2 < steps:
@@ -647,7 +674,7 @@ def pack(args: tuple) -> tuple[np.ndarray, np.ndarray]:
                   margin=np.array([margin]), L=np.zeros((n + 1, 3, 4)), C=np.zeros((S, 3)), R=np.zeros((S, 3, 3)),
                   W=np.zeros((8, 3)), box=np.zeros((S, 6)), q=np.zeros(n), axes=np.zeros((S * O + len(pairs), 3)))
     ints = dict(link=link, kind=kind, pairs=pairs, skind=skind, vstart=vstart, vcount=vcount,
-                keep=np.zeros(8, dtype=np.int64), hint=np.full((S * O + len(pairs) + 1, 2), -1, dtype=np.int64))
+                keep=np.zeros(8, dtype=np.int64), hint=np.full((S * O + len(pairs), 2), -1, dtype=np.int64))
     if sdims.shape != (O, 3) or srot.shape != (O, 3, 3) or local.shape != (S, 3, 4):
         raise ValueError("pack: unexpected array shapes")
     head = [n, dh.shape[1], S, dims.shape[1], pairs.shape[0], O, verts.shape[0], verts.shape[1]]
@@ -664,6 +691,18 @@ def pack(args: tuple) -> tuple[np.ndarray, np.ndarray]:
     I = np.concatenate([np.array(head + offsets + int_offsets, dtype=np.int64)]
                        + [np.ascontiguousarray(ints[name], dtype=np.int64).ravel() for name in _INT_PARTS])
     return F, I
+
+
+@intrinsic
+def _at(typingctx, arr, offset):
+    """A pointer to element ``offset`` of the contiguous 1-D array ``arr`` (for ``carray`` views)."""
+    sig = types.CPointer(arr.dtype)(arr, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.gep(ary.data, [args[1]])
+
+    return sig, codegen
 
 
 @intrinsic
@@ -712,7 +751,7 @@ def unpack(F, I):
     pairs = carray(_at(I, I[g + 2]), (P, 2))
     skind, vstart, vcount = carray(_at(I, I[g + 3]), O), carray(_at(I, I[g + 4]), O), carray(_at(I, I[g + 5]), O)
     keep = carray(_at(I, I[g + 6]), 8)
-    hint = carray(_at(I, I[g + 7]), (S * O + P + 1, 2))
+    hint = carray(_at(I, I[g + 7]), (S * O + P, 2))
     return (dh, lower, upper, link, kind, radius, local, dims, bound, pairs, skind, sradius, srot, scenter, sdims,
             vstart, vcount, verts, slo, shi, margin, L, C, R, W, keep, box, q, axes, hint)
 
