@@ -15,11 +15,12 @@ backends differ there (the README's contract section). As in World, the fixed ba
 scene, and a scene that intersects the base is refused when it is set.
 
 Every answer is a function of ``q`` and the scene alone. The planners' callbacks (``state_callbacks``)
-remember, per pair of solids, the direction that last separated them and the pair that last collided,
-but only to try them first: a pair is passed over only when that direction proves it apart, or called
-colliding only when a hull vertex proves it, in both cases by GJK's tolerance (1e-7 m) beyond the
-decision, so their verdicts are ``is_valid``'s whatever came before. The first use in a fresh checkout compiles the kernels (about
-20 s, see the README); later processes load them from numba's on-disk cache in well under a second.
+remember, per pair of solids, the direction that last separated them, but only to try it first: a
+pair is passed over only when that direction proves it apart, or called colliding only when the hull
+vertex deepest along it proves it, in both cases by GJK's tolerance (1e-7 m) beyond the decision, so
+their verdicts are ``is_valid``'s whatever came before. The first use in a fresh checkout compiles the
+kernels (about 20 s, see the README); later processes load them from numba's on-disk cache in well
+under a second.
 """
 
 from __future__ import annotations
