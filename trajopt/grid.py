@@ -36,20 +36,56 @@ MAX_TURN = 0.2
 _CHECK_U = np.arange(1, 8) / 8.0
 
 
-def _with_ends(s: NDArray[np.float64]) -> NDArray[np.float64]:
-    f = 4.0 ** -np.arange(1, END_LEVELS + 1)
-    return np.unique(np.concatenate([s, s[1] * f, 1.0 - (1.0 - s[-2]) * f]))
+@njit(cache=True)
+def _with_ends(s):  # pragma: no cover - compiled
+    """`s` (sorted, s[0] = 0, s[-1] = 1) with END_LEVELS points inside its first and last interval, at
+    1/4, 1/16, 1/64 of it from the end; the result sorted, without duplicates."""
+    n, L = s.shape[0], END_LEVELS
+    pts = np.empty(n + 2 * L)
+    pts[:n] = s
+    f = 1.0
+    for i in range(L):
+        f *= 0.25
+        pts[n + i] = s[1] * f
+        pts[n + L + i] = 1.0 - (1.0 - s[n - 2]) * f
+    return np.unique(pts)
 
 
-def _fill(knots: NDArray[np.float64], pieces: NDArray[np.int64]) -> NDArray[np.float64]:
+@njit(cache=True)
+def _fill(knots, pieces):  # pragma: no cover - compiled
     """Knots with knot interval j cut into pieces[j] equal parts (each knot kept exactly)."""
-    pieces = np.asarray(pieces, dtype=np.int64)
-    j = np.repeat(np.arange(len(pieces)), pieces)
-    first = np.cumsum(pieces) - pieces  # index of each interval's first new point
-    i = np.arange(1, j.size + 1) - np.repeat(first, pieces)  # 1..pieces[j]
-    pts = knots[j] + (knots[j + 1] - knots[j]) * (i / pieces[j])
-    pts[first + pieces - 1] = knots[1:]
-    return np.concatenate([knots[:1], pts])
+    out = np.empty(1 + pieces.sum())
+    out[0] = knots[0]
+    m = 1
+    for j in range(pieces.shape[0]):
+        p, a, h = pieces[j], knots[j], knots[j + 1] - knots[j]
+        for i in range(1, p):
+            out[m] = a + h * (i / p)
+            m += 1
+        out[m] = knots[j + 1]
+        m += 1
+    return out
+
+
+@njit(cache=True)
+def _int_grid(knots, N, need):  # pragma: no cover - compiled
+    """make_grid's int case: the N - need points beyond the knots and end points spread over the knot
+    intervals in proportion to their length (largest remainders first, ties to the lower index)."""
+    M = knots.shape[0] - 1
+    extra = N - need
+    share = np.empty(M)
+    pieces = np.empty(M, dtype=np.int64)
+    total = 0
+    for j in range(M):
+        share[j] = extra * (knots[j + 1] - knots[j])
+        pieces[j] = np.int64(np.floor(share[j]))
+        total += pieces[j]
+    left = extra - total
+    if left > 0:
+        order = np.argsort(-(share - pieces), kind="mergesort")
+        for i in range(left):
+            pieces[order[i]] += 1
+    return _with_ends(_fill(knots, pieces + 1))
 
 
 def min_points(knots: NDArray[np.float64]) -> int:
@@ -81,14 +117,7 @@ def make_grid(grid: Union[int, ArrayLike, None], knots: Optional[NDArray[np.floa
                 f"points and each end takes {END_LEVELS} more, so it needs at least {need} points "
                 f"(or leave the grid unset for an automatic one)"
             )
-        h = np.diff(knots)
-        extra = N - need
-        share = extra * h
-        pieces = np.floor(share).astype(np.int64)
-        left = extra - int(pieces.sum())
-        if left > 0:
-            pieces[np.argsort(-(share - pieces), kind="stable")[:left]] += 1
-        return _with_ends(_fill(knots, pieces + 1))
+        return _int_grid(knots, int(N), int(need))
     s = np.asarray(grid, dtype=float)
     if s.ndim != 1 or s.size < 2 or not np.all(np.isfinite(s)):
         raise ValueError("grid array must be 1-D, finite, with at least 2 values")

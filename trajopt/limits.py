@@ -142,11 +142,12 @@ class Limits:
 
     def speed_bound(self, q: NDArray[np.float64], dq: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """The largest s'^2 that every speed limit allows at M points ((M,), inf: none) and which row
-        sets it ((M,) index into :meth:`speed_rows`, -1: none). The last answer is kept for the same
-        (unchanged) arrays: a solve asks for the grid's several times."""
-        last = self._speed_cache
-        if last is not None and last[0] is q and last[1] is dq:
-            return last[2]
+        sets it ((M,) index into :meth:`speed_rows`, -1: none). The last three answers are kept for the
+        same (unchanged) arrays: a solve asks for the grid's several times."""
+        cache = self._speed_cache or ()
+        for q0, dq0, ans in cache:
+            if q0 is q and dq0 is dq:
+                return ans
         speed = self.of_order(1)
         if len(speed) == 1:
             out = speed[0].speed_bound(q, dq)
@@ -161,7 +162,7 @@ class Limits:
                 row = np.where(lower & (r >= 0), base + r, row)
                 base += len(c.joints)
             out = (bmax, row)
-        object.__setattr__(self, "_speed_cache", (q, dq, out))
+        object.__setattr__(self, "_speed_cache", ((q, dq, out),) + tuple(cache[:2]))
         return out
 
     def speed_rows(self) -> list[tuple[str, int]]:

@@ -37,23 +37,31 @@ def _validate_states(states: ArrayLike) -> NDArray[np.float64]:
         raise ValueError(f"path states must have at least one joint column, got shape {arr.shape}")
     if arr.shape[0] < 2:
         raise ValueError(f"a path needs at least two states, got {arr.shape[0]}")
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
+    if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():  # (a finite sum: every value is finite)
+        row, col = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(
             f"path state {row} has a non-finite value ({arr[row, col]}) for joint {col + 1}"
         )
     return arr
 
 
-def _drop_short_segments(states: NDArray[np.float64], min_segment: float) -> NDArray[np.float64]:
-    """Remove states closer than `min_segment` (rad) to the previous kept state.
+def _segments(states: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N-1,) Euclidean lengths (rad) of the polyline's segments."""
+    d = states[1:] - states[:-1]
+    return np.sqrt(np.sum(d * d, axis=1))
+
+
+def _drop_short_segments(states: NDArray[np.float64], min_segment: float,
+                         step: Optional[NDArray[np.float64]] = None) -> NDArray[np.float64]:
+    """Remove states closer than `min_segment` (rad) to the previous kept state (`step`: the segment
+    lengths, when known).
 
     The first and last states are always kept exactly: when the last state is too close to the
     previous kept one, that one is dropped instead.
     """
-    step = np.sqrt(np.sum(np.diff(states, axis=0) ** 2, axis=1))
-    if np.all(step > min_segment):
+    if step is None:
+        step = _segments(states)
+    if step.min(initial=np.inf) > min_segment:
         return states  # every state is far enough from its predecessor, which is kept
     kept = [0]
     for i in range(1, len(states)):
@@ -121,14 +129,16 @@ class Path:
         arr = _validate_states(states)
         if not (np.isfinite(min_segment) and min_segment >= 0):
             raise ValueError(f"min_segment must be finite and >= 0, got {min_segment}")
-        arr = _drop_short_segments(arr, min_segment)
+        seg = _segments(arr)
+        kept = _drop_short_segments(arr, min_segment, seg)
         if max_segment is not None:
             if not (np.isfinite(max_segment) and max_segment > 0):
                 raise ValueError(f"max_segment must be a positive number of radians, got {max_segment}")
-            arr = _split_long_segments(arr, float(max_segment))
-        seg = np.sqrt(np.sum(np.diff(arr, axis=0) ** 2, axis=1))
+            kept = _split_long_segments(kept, float(max_segment))
+        if kept is not arr:
+            arr, seg = kept, _segments(kept)
         length = float(seg.sum())
-        if len(arr) < 2 or length <= min_segment or not np.all(seg > 0):
+        if len(arr) < 2 or length <= min_segment or not seg.min(initial=np.inf) > 0:
             raise ValueError(
                 "path has zero length: all states coincide (within "
                 f"{min_segment:g} rad), there is nothing to retime"

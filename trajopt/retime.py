@@ -7,6 +7,7 @@ import warnings
 from typing import Literal, Optional, Union
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .dynamics import InverseDynamics, PathDynamics, extend_path_dynamics, path_dynamics
@@ -38,26 +39,50 @@ def _speed(name: str, v: float) -> float:
     return v
 
 
+@njit(cache=True)
+def _rest_violations(C, lo, hi, first, count):  # pragma: no cover - compiled
+    """Per row r of the stacked (K+1, R) rows: the first grid point where C alone is outside [lo, hi]
+    (-1: none) and how many such points there are."""
+    for r in range(C.shape[1]):
+        first[r], count[r] = -1, 0
+        for k in range(C.shape[0]):
+            if C[k, r] > hi[k, r] or C[k, r] < lo[k, r]:
+                if first[r] < 0:
+                    first[r] = k
+                count[r] += 1
+
+
 def _check_rest(pd: PathDynamics, limits: Limits) -> None:
     """Raise if a row limit is violated at rest (s' = s'' = 0: its offset C alone, e.g. the gravity
-    torque) at some grid point: no speed profile can meet it there."""
+    torque) at some grid point: no speed profile can meet it there. Names the first limit (in the
+    order of ``limits.constraints``) that is, at its first grid point and joint."""
+    rows, _ = limits.rows(pd)
+    if rows is None:
+        return
+    R = rows.C.shape[1]
+    first, count = np.empty(R, dtype=np.int64), np.empty(R, dtype=np.int64)
+    _rest_violations(rows.C, rows.lo, rows.hi, first, count)
+    if not (first >= 0).any():
+        return
+    base = 0
     for c in limits.row_limits():
         if c.needs_dynamics and pd.m is None:
             continue
-        r = c.rows(pd)
-        lo, hi = np.broadcast_to(r.lo, r.C.shape), np.broadcast_to(r.hi, r.C.shape)
-        over = (r.C > hi) | (r.C < lo)
-        if not over.any():
+        width = len(c.joints)
+        block = first[base : base + width]
+        base += width
+        if not (block >= 0).any():
             continue
-        k, i = (int(x) for x in np.argwhere(over)[0])
-        bound = hi[k, i] if r.C[k, i] > hi[k, i] else lo[k, i]
-        nk = int(over[:, i].sum())
+        i = int(np.argmin(np.where(block >= 0, block, np.iinfo(np.int64).max)))
+        k, col = int(block[i]), base - width + i
+        Ck, lo, hi = rows.C[k, col], rows.lo[k, col], rows.hi[k, col]
+        bound = hi if Ck > hi else lo
         j = int(c.joints[i])
         what = (c.rest_name or f"{c.name} at rest") + (f" of joint {j + 1}" if j >= 0 else "")
         raise ValueError(
-            f"infeasible {c.name} limits: {what} is {r.C[k, i]:.6g} {c.unit} at "
+            f"infeasible {c.name} limits: {what} is {Ck:.6g} {c.unit} at "
             f"s = {pd.s[k]:.4g} (grid index {k}), beyond its limit {bound:.6g} {c.unit} "
-            f"({nk} of {len(pd.s)} grid points); the arm cannot even hold still there"
+            f"({int(count[col])} of {len(pd.s)} grid points); the arm cannot even hold still there"
         )
 
 

@@ -108,10 +108,21 @@ def _scale_estimate(pd: PathDynamics, rows: Optional[Rows], bmax: NDArray[np.flo
     else:
         _point_scale(np.ascontiguousarray(bmax, dtype=float), *(np.ascontiguousarray(x, dtype=float) for x in
                      (rows.A, rows.Bq, rows.C, rows.lo, rows.hi)), est)
-    est = est[np.isfinite(est) & (est > 0)]
-    if est.size == 0:
+    return float(_median_positive(est))
+
+
+@njit(cache=True)
+def _median_positive(est):  # pragma: no cover - compiled
+    """The median of the finite positive entries of `est` (1.0 if there are none)."""
+    keep = np.empty(est.shape[0])
+    m = 0
+    for v in est:
+        if np.isfinite(v) and v > 0.0:
+            keep[m] = v
+            m += 1
+    if m == 0:
         return 1.0
-    return float(np.median(est))
+    return np.median(keep[:m])
 
 
 _BIG = 1e9  # stands in for an absent box bound (scaled s'^2 units are O(1))

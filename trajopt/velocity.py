@@ -56,11 +56,10 @@ class VelocityPoints:
 
 
 @njit(cache=True)
-def _candidates(be, bq, dd, over):  # pragma: no cover - compiled
-    """velocity_points' choice: the (interval, column) of the kept midpoints and quarter points (bq (K, 3)
-    at u = 1/4, 1/2, 3/4; be (K+1,) at the grid points), and the interior extrema of q'_i (a sign change
-    of q''_i, dd (K+1, n): interval and fraction by linear interpolation)."""
-    K, n = bq.shape[0], dd.shape[1]
+def _candidates(be, bq, over):  # pragma: no cover - compiled
+    """velocity_points' choice of the kept midpoints and quarter points: (interval, column) with bq (K, 3)
+    the bound at u = 1/4, 1/2, 3/4 and be (K+1,) at the grid points."""
+    K = bq.shape[0]
     ki, ci = np.empty(3 * K, dtype=np.int64), np.empty(3 * K, dtype=np.int64)
     m = 0
     for k in range(K):
@@ -74,6 +73,16 @@ def _candidates(be, bq, dd, over):  # pragma: no cover - compiled
             if keep:
                 ki[m], ci[m] = k, c
                 m += 1
+    return ki[:m], ci[:m]
+
+
+@njit(cache=True)
+def _check_points(s, dd):  # pragma: no cover - compiled
+    """The candidate points of velocity_points: the quarter points and midpoint of every interval of `s`
+    ((3K,), interval by interval), then the interior extrema of each q'_i (a sign change of q''_i, dd
+    (K+1, n): interval and fraction by linear interpolation). Returns (s values, the extrema's interval
+    and fraction)."""
+    K, n = s.shape[0] - 1, dd.shape[1]
     kp, up = np.empty(K * n, dtype=np.int64), np.empty(K * n)
     q = 0
     for k in range(K):
@@ -82,7 +91,15 @@ def _candidates(be, bq, dd, over):  # pragma: no cover - compiled
             if d0 * d1 < 0:
                 kp[q], up[q] = k, min(max(d0 / (d0 - d1), 0.0), 1.0)
                 q += 1
-    return ki[:m], ci[:m], kp[:q], up[:q]
+    pts = np.empty(3 * K + q)
+    for k in range(K):
+        h = s[k + 1] - s[k]
+        pts[3 * k] = s[k] + 0.25 * h
+        pts[3 * k + 1] = s[k] + 0.5 * h
+        pts[3 * k + 2] = s[k] + 0.75 * h
+    for i in range(q):
+        pts[3 * K + i] = s[kp[i]] + up[i] * (s[kp[i] + 1] - s[kp[i]])
+    return pts, kp[:q], up[:q]
 
 
 def velocity_points(
@@ -107,26 +124,25 @@ def velocity_points(
     if not limits.of_order(1):
         return VelocityPoints(e, np.zeros(0), np.zeros(0), np.zeros(0), e)
     K = len(s) - 1
-    ds = np.diff(s)
-    kk = np.arange(K)
-    u = np.array([0.25, 0.5, 0.75])
-    sv = s[:-1, None] + u[None, :] * ds[:, None]  # (K, 3)
-    qv, dqv = path.derivatives(sv.ravel(), 1)
-    bq, jq = limits.speed_bound(qv, dqv)
-    bq, jq = bq.reshape(K, 3), jq.reshape(K, 3)
     be, _ = limits.speed_bound(*path.derivatives(s, 1)) if q is None or dq is None else limits.speed_bound(q, dq)
     dd = path.ddq(s) if ddq is None else ddq
-    ki, ci, k_pk, u_pk = _candidates(be, bq, np.ascontiguousarray(dd, dtype=float), 1.0 + rtol)
-    s_pk = s[k_pk] + u_pk * ds[k_pk]
-    b_pk, j_pk2 = limits.speed_bound(*path.derivatives(s_pk, 1))
+    pts, k_pk, u_pk = _check_points(np.ascontiguousarray(s, dtype=float), np.ascontiguousarray(dd, dtype=float))
+    qv, dqv = path.derivatives(pts, 1)
+    ball, jall = limits.speed_bound(qv, dqv)
+    b_pk, j_pk = ball[3 * K :], jall[3 * K :]
+    ki, ci = _candidates(be, ball[: 3 * K].reshape(K, 3), 1.0 + rtol)
     fin = np.isfinite(b_pk) & (b_pk > 0)
+    sel = 3 * ki + ci
     return VelocityPoints(
-        k=np.concatenate([kk[ki], k_pk[fin]]),
-        u=np.concatenate([u[ci], u_pk[fin]]),
-        s=np.concatenate([sv[ki, ci], s_pk[fin]]),
-        bmax=np.concatenate([bq[ki, ci], b_pk[fin]]),
-        joint=np.concatenate([jq[ki, ci], j_pk2[fin]]),
+        k=np.concatenate([ki, k_pk[fin]]),
+        u=np.concatenate([_U[ci], u_pk[fin]]),
+        s=np.concatenate([pts[sel], pts[3 * K :][fin]]),
+        bmax=np.concatenate([ball[sel], b_pk[fin]]),
+        joint=np.concatenate([jall[sel], j_pk[fin]]),
     )
+
+
+_U = np.array([0.25, 0.5, 0.75])
 
 
 @njit(cache=True, error_model="numpy")
