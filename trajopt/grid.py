@@ -234,9 +234,121 @@ def limit_excess(traj: "Trajectory", previous: Optional[Excess] = None) -> Exces
     return Excess(ratio, *worst, reuse=(traj.path, traj.s, traj.b, ratio, kinds, joints, at))
 
 
+@njit(cache=True)
+def _interval_samples(s, b, a, ks, knots):  # pragma: no cover - compiled
+    """The check points of intervals `ks` of grid `s` (7 per interval, interval by interval, then every
+    knot strictly inside one of them) with the constant-s'' profile (b, a): (s, interval, s', s'')."""
+    K = s.shape[0] - 1
+    want = np.zeros(K, dtype=np.bool_)
+    for k in ks:
+        want[k] = True
+    kin = np.empty(knots.shape[0], dtype=np.int64)
+    m = 0
+    for knot in knots:
+        i = min(np.searchsorted(s, knot), K)
+        if abs(s[i] - knot) > 1e-15:
+            k = min(max(np.searchsorted(s, knot, side="right") - 1, 0), K - 1)
+            if want[k]:
+                kin[m] = k
+                m += 1
+    n7 = _CHECK_U.shape[0]
+    M = n7 * ks.shape[0] + m
+    sp, kk = np.empty(M), np.empty(M, dtype=np.int64)
+    q = 0
+    for k in ks:
+        h = s[k + 1] - s[k]
+        for u in _CHECK_U:
+            sp[q], kk[q] = s[k] + u * h, k
+            q += 1
+    m = 0
+    for knot in knots:
+        i = min(np.searchsorted(s, knot), K)
+        if abs(s[i] - knot) > 1e-15:
+            k = min(max(np.searchsorted(s, knot, side="right") - 1, 0), K - 1)
+            if want[k]:
+                sp[q], kk[q] = knot, k
+                q += 1
+    sd, sdd = np.empty(M), np.empty(M)
+    for q in range(M):
+        k = kk[q]
+        sd[q] = np.sqrt(max(b[k] + 2.0 * a[k] * (sp[q] - s[k]), 0.0))
+        sdd[q] = a[k]
+    return sp, kk, sd, sdd
+
+
+@njit(cache=True)
+def _joint_check(sp, kk, sd, sdd, dq, ddq, tau, kinds, bounds, ratio, code, joint, at):  # pragma: no cover
+    """The sampled check of the per-joint limits in one pass: kinds[c] 0 velocity, 1 acceleration, 2
+    torque (tau (M, n)) with bounds[c] = [lower; upper]. Per point the largest value / bound on its side
+    (the first limit and joint that reach it); per interval the largest over its points (the first point
+    that reaches it) into ratio, code (the limit's index, -1: none over 0), joint (1-based), at (s)."""
+    n = dq.shape[1]
+    first = np.full(ratio.shape[0], -1)
+    for p in range(sp.shape[0]):
+        best, bc, bj = 0.0, -1, 1
+        for c in range(kinds.shape[0]):
+            lo, hi = bounds[c, 0], bounds[c, 1]
+            if kinds[c] == 0:
+                mm, jm = 0.0, -1
+                for j in range(n):
+                    d = dq[p, j]
+                    r = d / hi[j] if d > 0 else d / lo[j]
+                    r *= r
+                    if r > mm:
+                        mm, jm = r, j
+                if jm < 0:
+                    continue
+                v, col = sd[p] / np.sqrt(1.0 / mm), jm
+            else:
+                v, col = -np.inf, 0
+                for j in range(n):
+                    x = dq[p, j] * sdd[p] + ddq[p, j] * (sd[p] * sd[p]) if kinds[c] == 1 else tau[p, j]
+                    r = x / hi[j] if x >= 0 else x / lo[j]
+                    if r > v:
+                        v, col = r, j
+            if v > best:
+                best, bc, bj = v, c, col + 1
+        k = kk[p]
+        if first[k] < 0 or best > ratio[k]:
+            first[k] = p
+            ratio[k], code[k], joint[k], at[k] = best, bc, bj, sp[p]
+
+
+def _joint_limits_only(traj: "Trajectory"):
+    """(kinds, bounds) for :func:`_joint_check` when every limit of `traj` is a per-joint velocity,
+    acceleration or torque limit (torque only with the inverse dynamics given); else None."""
+    from .constraints import JointAcceleration, JointTorque, JointVelocity
+
+    kinds = []
+    for c in traj.limits.constraints:
+        kind = {JointVelocity: 0, JointAcceleration: 1, JointTorque: 2}.get(type(c))
+        if kind is None or kind == 2 and traj.inverse_dynamics is None:
+            return None
+        kinds.append(kind)
+    bounds = np.ascontiguousarray([c.bounds for c in traj.limits.constraints], dtype=float)
+    return np.asarray(kinds, dtype=np.int64), bounds
+
+
 def _check_intervals(traj: "Trajectory", ks: NDArray[np.int64], ratio, kinds, joints, at) -> None:
     """Sample intervals `ks` of `traj` as :meth:`trajopt.Trajectory.check_samples` does and write, per
-    interval, the largest ratio, the index of its limit, its joint (1-based) and its s."""
+    interval, the largest ratio, the index of its limit, its joint (1-based) and its s. Per-joint
+    velocity, acceleration and torque limits are checked in one compiled pass (:func:`_joint_check`),
+    any other limit by its :meth:`~trajopt.constraints.Constraint.sampled`."""
+    joint_only = _joint_limits_only(traj)
+    if joint_only is not None:
+        path = traj.path
+        sp, kk, sd, sdd = _interval_samples(traj.s, traj.b, traj.a, np.ascontiguousarray(ks, dtype=np.int64),
+                                            path.knots)
+        q, dq, ddq = path.derivatives(sp, 2)
+        tau = np.zeros((0, dq.shape[1]))
+        if (joint_only[0] == 2).any():
+            from .dynamics import batch_inverse_dynamics
+
+            tau = np.ascontiguousarray(batch_inverse_dynamics(traj.inverse_dynamics, q, dq * sd[:, None],
+                                                              dq * sdd[:, None] + ddq * (sd**2)[:, None],
+                                                              batched=traj.batched))
+        _joint_check(sp, kk, sd, sdd, dq, ddq, tau, *joint_only, ratio, kinds, joints, at)
+        return
     s, K = traj.s, len(traj.s) - 1
     ds = s[ks + 1] - s[ks]
     inner = _inner_knots(s, traj.path.knots)

@@ -190,6 +190,10 @@ class Limits:
             names += [(c.name, int(j)) for j in c.joints]
         if not parts:
             out = (None, names)
+        elif len(parts) == 1:
+            r = parts[0]
+            out = (Rows(*(np.ascontiguousarray(np.broadcast_to(np.asarray(getattr(r, key), dtype=float), r.A.shape))
+                          for key in ("A", "Bq", "C", "lo", "hi"))), names)
         else:
             cat = [np.concatenate([np.broadcast_to(np.asarray(getattr(r, key), dtype=float), r.A.shape) for r in parts],
                                   axis=1) for key in ("A", "Bq", "C", "lo", "hi")]

@@ -182,10 +182,11 @@ class Path:
 
     @staticmethod
     def _s(s: ArrayLike) -> NDArray[np.float64]:
+        """`s` as a float array, checked finite (the compiled evaluation clips it to [0, 1])."""
         arr = np.asarray(s, dtype=float)
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr.sum()) and not np.isfinite(arr).all():  # (a finite sum: every value is finite)
             raise ValueError("path coordinate s must be finite")
-        return np.clip(arr, 0.0, 1.0)
+        return arr
 
     def derivatives(self, s: ArrayLike, order: int = 2) -> NDArray[np.float64]:
         """q, q', q'', q''' up to `order` (0..3) at s in one compiled pass: (order + 1, K, n) for s of

@@ -73,7 +73,7 @@ def _evaluate(x, c, s, order):  # pragma: no cover - compiled
     N = s.shape[0]
     out = np.empty((order + 1, N, n))
     for k in range(N):
-        v = s[k]
+        v = min(max(s[k], x[0]), x[P])  # clipped to the knots' range (NaN stays NaN: the caller checks)
         # the piece: x_i <= v < x_{i+1} (the last piece includes its right end)
         lo, hi = 0, P
         while hi - lo > 1:
@@ -109,6 +109,6 @@ def fit_cubic(x: NDArray[np.float64], y: NDArray[np.float64], end_slopes=None) -
 
 
 def evaluate(x: NDArray[np.float64], c: NDArray[np.float64], s: NDArray[np.float64], order: int) -> NDArray[np.float64]:
-    """(order + 1, N, n): q, q', q'', q''' (up to `order`) of the spline (x, c) at the N points s (in
-    [x_0, x_end])."""
+    """(order + 1, N, n): q, q', q'', q''' (up to `order`) of the spline (x, c) at the N points s (each
+    clipped to [x_0, x_end])."""
     return _evaluate(x, c, np.ascontiguousarray(s, dtype=float).reshape(-1), int(order))
