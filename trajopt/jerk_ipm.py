@@ -50,7 +50,7 @@ RELIN_GAP = 0.2
 MAX_ITER = 200
 #: the start: complementarity lambda s = MU0 T / (sides), the profile at EPS0 of the largest feasible
 #: scale; each step goes STEP of the way to the boundary
-MU0, EPS0, STEP = 10.0, 0.5, 0.99
+MU0, EPS0, STEP = 10.0, 0.9, 0.995
 #: the first linearisation floors the reference at this fraction of its largest value (a cusp of the
 #: jerk-free profile would otherwise pin b there to nearly zero)
 REF_FLOOR = 1e-3
