@@ -86,3 +86,33 @@ def test_a_refinement_round_reuses_path_data_and_checks_with_the_same_result_as_
     sm = traj.sample(1e-3)
     assert np.max(np.abs(sm.qdd) / 5.0) < 1.005 and np.max(np.abs(sm.qd) / 2.0) < 1.005
     assert np.max(np.abs(sm.tau) / 40.0) < 1.005
+
+
+def test_the_compiled_joint_limit_check_equals_the_limit_objects_check():
+    """The sampled check runs per-joint velocity, acceleration and torque limits in one compiled pass; the
+    same limits as plain subclasses (checked through their ``sampled``) must give the same ratios, limit,
+    joint and place."""
+    from trajopt.constraints import JointAcceleration, JointTorque, JointVelocity
+    from trajopt.grid import limit_excess
+
+    class V(JointVelocity):
+        pass
+
+    class A(JointAcceleration):
+        pass
+
+    class T(JointTorque):
+        pass
+
+    path = Path(np.cumsum(np.random.default_rng(7).normal(scale=0.4, size=(20, 3)), axis=0))
+
+    def inverse_dynamics(q, qd, qdd):
+        return (2.0 + np.cos(q)) * qdd + 0.3 * qd * qd[..., ::-1] + 4.0 * np.sin(q)
+
+    v, a, tau = np.full(3, 2.0), (np.full(3, -4.0), np.full(3, 5.0)), np.full(3, 30.0)
+    named = retime(path, Limits(v, a, tau), inverse_dynamics, grid=80, refine=False)
+    objects = retime(path, [V(v), A(a), T(tau)], inverse_dynamics, grid=80, refine=False)
+    np.testing.assert_array_equal(named.b, objects.b)
+    fast, generic = limit_excess(named), limit_excess(objects)
+    np.testing.assert_allclose(fast.ratio, generic.ratio, rtol=1e-13, atol=0)
+    assert fast.worst > 1.0 and (fast.kind, fast.joint, fast.s) == (generic.kind, generic.joint, generic.s)
