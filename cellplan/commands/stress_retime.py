@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import platform
+import signal
 import sys
 import time
 
@@ -94,7 +95,12 @@ _ROBOT, _SETS = None, None
 
 
 def _init(robot_name: str, jerk: float, names: tuple = tuple(LIMIT_SETS)) -> None:
+    """A worker's set-up: the robot and limit sets, compiled code loaded. The worker dies quietly when the
+    run ends (pool.terminate sends SIGTERM; the command's handler, inherited by the fork, raised in every
+    idle worker and printed its traceback) and leaves Ctrl-C to the parent, which reports the paths done."""
     global _ROBOT, _SETS
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _ROBOT = Robot.load(robot_name)
     _SETS = {k: v for k, v in limit_sets(_ROBOT, jerk).items() if k in names}
     home = _ROBOT.home
