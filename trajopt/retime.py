@@ -27,6 +27,9 @@ _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible", "infeasible", "infe
 _USABLE = ("InsufficientProgress", "MaxIterations", "MaxTime")
 #: refinement rounds at most (each halves the intervals where a sampled limit is exceeded)
 MAX_REFINEMENTS = 12
+#: a refinement round also splits the neighbours of a split interval whose sampled ratio is above this
+#: (mean rounds over 96 bench cases 1.48 -> 1.23, 0.5% more points)
+NEIGHBOUR_RATIO = 0.99
 
 
 def _speed(name: str, v: float) -> float:
@@ -219,7 +222,8 @@ def retime(
         return a :class:`trajopt.jerk.JerkTrajectory`.
     refine: after each solve, sample every interval (:func:`trajopt.grid.limit_excess`) and split
         those where a limit is exceeded by more than 0.4 `tolerance` (at their knots, else into pieces
-        expected to bring the excess under 0.2 `tolerance`), then solve again, until none is
+        expected to bring the excess under 0.2 `tolerance`; their neighbours too where a sampled ratio is
+        above NEIGHBOUR_RATIO), then solve again, until none is
         (at most MAX_REFINEMENTS rounds; a RuntimeWarning if a limit is still exceeded by more than
         `tolerance`). False: solve once on the grid. ``Trajectory.grid_note`` says what was done.
     tolerance: relative excess of a sampled limit that the refinement must remove (default 0.5%).
@@ -271,7 +275,8 @@ def retime(
 def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, pd: PathDynamics, how: str, tolerance: float,
                       solve: dict, t0: float) -> Trajectory:
     """Split the intervals where the sampled trajectory exceeds a limit by more than 0.4 `tolerance`
-    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`) and solve again, until none does or
+    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`), and their neighbours above
+    NEIGHBOUR_RATIO, and solve again, until none does or
     MAX_REFINEMENTS rounds are done; notes it in grid_note. A refined grid keeps every point of the
     previous one, whose path data `pd` (q, q', q'', m, c, g) is reused: only the new points are evaluated."""
     first, total_time = len(s), traj.solve_time
@@ -282,7 +287,13 @@ def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, pd: PathDynamics
         if not bad.any() or rounds == MAX_REFINEMENTS:
             break
         reasons.append(ex.describe())
-        s = _refine(s, bad, path.knots, split_pieces(ex.ratio, 0.2 * tolerance))
+        # the re-solve speeds the profile up beside the split intervals: split their neighbours too where
+        # these are within NEIGHBOUR_RATIO of a limit already (else they tend to exceed in the next round)
+        near = np.zeros_like(bad)
+        near[1:] |= bad[:-1]
+        near[:-1] |= bad[1:]
+        split = bad | near & (ex.ratio > NEIGHBOUR_RATIO)
+        s = _refine(s, split, path.knots, split_pieces(ex.ratio, 0.2 * tolerance))
         pd = extend_path_dynamics(path, pd, s, solve["inverse_dynamics"], solve["batched"])
         traj, pd = _solve_on(path, s, t0=time.perf_counter(), pd=pd, **solve)
         total_time += traj.solve_time
