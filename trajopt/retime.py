@@ -7,6 +7,7 @@ import warnings
 from typing import Literal, Optional, Union
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .dynamics import InverseDynamics, PathDynamics, extend_path_dynamics, path_dynamics
@@ -26,6 +27,9 @@ _INFEASIBLE = ("PrimalInfeasible", "AlmostPrimalInfeasible", "infeasible", "infe
 _USABLE = ("InsufficientProgress", "MaxIterations", "MaxTime")
 #: refinement rounds at most (each halves the intervals where a sampled limit is exceeded)
 MAX_REFINEMENTS = 12
+#: a refinement round also splits the neighbours of a split interval whose sampled ratio is above this
+#: (mean rounds over 96 bench cases 1.48 -> 1.23, 0.5% more points)
+NEIGHBOUR_RATIO = 0.99
 
 
 def _speed(name: str, v: float) -> float:
@@ -38,26 +42,50 @@ def _speed(name: str, v: float) -> float:
     return v
 
 
+@njit(cache=True)
+def _rest_violations(C, lo, hi, first, count):  # pragma: no cover - compiled
+    """Per row r of the stacked (K+1, R) rows: the first grid point where C alone is outside [lo, hi]
+    (-1: none) and how many such points there are."""
+    for r in range(C.shape[1]):
+        first[r], count[r] = -1, 0
+        for k in range(C.shape[0]):
+            if C[k, r] > hi[k, r] or C[k, r] < lo[k, r]:
+                if first[r] < 0:
+                    first[r] = k
+                count[r] += 1
+
+
 def _check_rest(pd: PathDynamics, limits: Limits) -> None:
     """Raise if a row limit is violated at rest (s' = s'' = 0: its offset C alone, e.g. the gravity
-    torque) at some grid point: no speed profile can meet it there."""
+    torque) at some grid point: no speed profile can meet it there. Names the first limit (in the
+    order of ``limits.constraints``) that is, at its first grid point and joint."""
+    rows, _ = limits.rows(pd)
+    if rows is None:
+        return
+    R = rows.C.shape[1]
+    first, count = np.empty(R, dtype=np.int64), np.empty(R, dtype=np.int64)
+    _rest_violations(rows.C, rows.lo, rows.hi, first, count)
+    if not (first >= 0).any():
+        return
+    base = 0
     for c in limits.row_limits():
         if c.needs_dynamics and pd.m is None:
             continue
-        r = c.rows(pd)
-        lo, hi = np.broadcast_to(r.lo, r.C.shape), np.broadcast_to(r.hi, r.C.shape)
-        over = (r.C > hi) | (r.C < lo)
-        if not over.any():
+        width = len(c.joints)
+        block = first[base : base + width]
+        base += width
+        if not (block >= 0).any():
             continue
-        k, i = (int(x) for x in np.argwhere(over)[0])
-        bound = hi[k, i] if r.C[k, i] > hi[k, i] else lo[k, i]
-        nk = int(over[:, i].sum())
+        i = int(np.argmin(np.where(block >= 0, block, np.iinfo(np.int64).max)))
+        k, col = int(block[i]), base - width + i
+        Ck, lo, hi = rows.C[k, col], rows.lo[k, col], rows.hi[k, col]
+        bound = hi if Ck > hi else lo
         j = int(c.joints[i])
         what = (c.rest_name or f"{c.name} at rest") + (f" of joint {j + 1}" if j >= 0 else "")
         raise ValueError(
-            f"infeasible {c.name} limits: {what} is {r.C[k, i]:.6g} {c.unit} at "
+            f"infeasible {c.name} limits: {what} is {Ck:.6g} {c.unit} at "
             f"s = {pd.s[k]:.4g} (grid index {k}), beyond its limit {bound:.6g} {c.unit} "
-            f"({nk} of {len(pd.s)} grid points); the arm cannot even hold still there"
+            f"({int(count[col])} of {len(pd.s)} grid points); the arm cannot even hold still there"
         )
 
 
@@ -194,7 +222,8 @@ def retime(
         return a :class:`trajopt.jerk.JerkTrajectory`.
     refine: after each solve, sample every interval (:func:`trajopt.grid.limit_excess`) and split
         those where a limit is exceeded by more than 0.4 `tolerance` (at their knots, else into pieces
-        expected to bring the excess under 0.2 `tolerance`), then solve again, until none is
+        expected to bring the excess under 0.2 `tolerance`; their neighbours too where a sampled ratio is
+        above NEIGHBOUR_RATIO), then solve again, until none is
         (at most MAX_REFINEMENTS rounds; a RuntimeWarning if a limit is still exceeded by more than
         `tolerance`). False: solve once on the grid. ``Trajectory.grid_note`` says what was done.
     tolerance: relative excess of a sampled limit that the refinement must remove (default 0.5%).
@@ -246,7 +275,8 @@ def retime(
 def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, pd: PathDynamics, how: str, tolerance: float,
                       solve: dict, t0: float) -> Trajectory:
     """Split the intervals where the sampled trajectory exceeds a limit by more than 0.4 `tolerance`
-    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`) and solve again, until none does or
+    (:func:`trajopt.grid.refine`, :func:`trajopt.grid.split_pieces`), and their neighbours above
+    NEIGHBOUR_RATIO, and solve again, until none does or
     MAX_REFINEMENTS rounds are done; notes it in grid_note. A refined grid keeps every point of the
     previous one, whose path data `pd` (q, q', q'', m, c, g) is reused: only the new points are evaluated."""
     first, total_time = len(s), traj.solve_time
@@ -257,7 +287,13 @@ def _refine_until_met(path: Path, s: NDArray, traj: Trajectory, pd: PathDynamics
         if not bad.any() or rounds == MAX_REFINEMENTS:
             break
         reasons.append(ex.describe())
-        s = _refine(s, bad, path.knots, split_pieces(ex.ratio, 0.2 * tolerance))
+        # the re-solve speeds the profile up beside the split intervals: split their neighbours too where
+        # these are within NEIGHBOUR_RATIO of a limit already (else they tend to exceed in the next round)
+        near = np.zeros_like(bad)
+        near[1:] |= bad[:-1]
+        near[:-1] |= bad[1:]
+        split = bad | near & (ex.ratio > NEIGHBOUR_RATIO)
+        s = _refine(s, split, path.knots, split_pieces(ex.ratio, 0.2 * tolerance))
         pd = extend_path_dynamics(path, pd, s, solve["inverse_dynamics"], solve["batched"])
         traj, pd = _solve_on(path, s, t0=time.perf_counter(), pd=pd, **solve)
         total_time += traj.solve_time
