@@ -10,8 +10,8 @@ functions, their argument unboxing included), OMPL (cProfile does not see nanobi
 C++ work counts in the own time of the few functions that call the bindings, ``OMPL_CALLERS``, their
 few Python lines included; Python callbacks from OMPL count where they run), and the rest. The profiler slows Python down, so its
 split is given as shares of the profiled time, beside the plain run's absolute times. Also measured:
-the motion validator's overhead per edge (an OMPL ``checkMotion`` call through
-``planners.motion_validator.EdgeValidator`` against the bare compiled edge check, on a one-state edge).
+the cost of one OMPL ``checkMotion`` call through the validator a planner uses, beside the bare
+compiled edge check, on a one-state edge.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ def profile_plan(checker, start, goal, runs: int = 100, planner: str = "RRTConne
     """Profile ``runs`` calls ``plan(checker, start, goal, planner=planner, seed=seed + i, **plan_kwargs)``.
     Returns plain data: ``call`` (wall and CPU ms: median, p95), ``steps`` (median ms per step),
     ``shares`` (OMPL, kernels, Python: fractions of the profiled time), ``solved``, ``verifier``, and
-    ``edge_overhead_us`` (the motion validator's cost per edge above the compiled check, µs)."""
+    ``edge_cost_us`` (µs per one-state edge through OMPL's ``checkMotion`` and by the bare ``edge_valid``)."""
     if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
         raise ValueError(f"runs must be a positive integer, got {runs!r}")
     plan(checker, start, goal, planner=planner, seed=seed, **plan_kwargs)  # load everything once
@@ -86,13 +86,16 @@ def profile_plan(checker, start, goal, runs: int = 100, planner: str = "RRTConne
         "steps": {k: _ms(np.median(v + [0.0] * (runs - len(v)))) for k, v in steps.items()},
         "shares": {k: v / whole for k, v in totals.items()},
         "profiled_ms_per_call": _ms(whole / runs),
-        "edge_overhead_us": edge_overhead_us(checker),
+        "edge_cost_us": edge_cost_us(checker),
     }
 
 
-def edge_overhead_us(checker, calls: int = 2000) -> float | None:
-    """CPU µs one OMPL ``checkMotion`` costs above the checker's bare ``edge_valid`` on the same
-    one-state edge (the home pose to itself); None for a checker without whole-edge checks."""
+def edge_cost_us(checker, calls: int = 2000) -> dict | None:
+    """CPU µs of one OMPL ``checkMotion`` on a one-state edge (the home pose to itself), through the
+    validator a planner uses (``through_ompl``), and of the checker's bare ``edge_valid`` on the same
+    edge (``bare``); None for a checker without whole-edge checks. A checker with ``state_callbacks``
+    leaves the edge's first state unchecked (as OMPL's own validator does), so its ``through_ompl``
+    may be below ``bare``, which checks both ends."""
     if not checker.abilities.edge_checks:
         return None
     from planners.ompl_setup import make_setup
@@ -110,7 +113,7 @@ def edge_overhead_us(checker, calls: int = 2000) -> float | None:
         for _ in range(calls):
             edge(q, q, res)
         bare = time.thread_time() - t0
-        return (through_ompl - bare) / calls * 1e6
+        return {"through_ompl": through_ompl / calls * 1e6, "bare": bare / calls * 1e6}
     finally:
         setup.release()
 
@@ -131,9 +134,11 @@ def table(result: dict) -> str:
         f"profiled CPU time ({result['profiled_ms_per_call']:.3f} ms per call under cProfile): "
         + ", ".join(f"{k} {v:.0%}" for k, v in s.items()),
     ]
-    if result["edge_overhead_us"] is not None:
-        lines.append(f"motion validator overhead per edge above the compiled check: {result['edge_overhead_us']:.2f} µs")
+    if result["edge_cost_us"] is not None:
+        cost = result["edge_cost_us"]
+        lines.append(f"a one-state edge: {cost['through_ompl']:.2f} µs of CPU through OMPL's checkMotion, "
+                     f"{cost['bare']:.2f} µs by the bare edge_valid (which checks both ends)")
     return "\n".join(lines)
 
 
-__all__ = ["KERNEL_FILES", "OMPL_CALLERS", "edge_overhead_us", "profile_plan", "table"]
+__all__ = ["KERNEL_FILES", "OMPL_CALLERS", "edge_cost_us", "profile_plan", "table"]

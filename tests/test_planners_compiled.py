@@ -179,7 +179,7 @@ def test_the_profile_splits_a_call_into_ompl_kernels_and_python(fast):
     assert result["shares"]["kernels"] > 0.1 and result["shares"]["OMPL"] > 0 and result["shares"]["Python"] > 0
     assert {"planning", "smoothBSpline", "verify"} <= set(result["steps"])
     assert result["call"]["cpu_median_ms"] > result["steps"]["planning"] > 0
-    assert result["edge_overhead_us"] is not None and "per edge" in table(result)
+    assert result["edge_cost_us"]["through_ompl"] > 0 and "checkMotion" in table(result)
 
 
 def test_plan_script_verifies_with_pybullet_on_request(tmp_path, capsys):
