@@ -172,6 +172,13 @@ class Policy:
         """(states (T, 6) rad, reached, steps) of one episode posed at ``start``, ``goal``: the policy's
         deterministic actions, or uniform random ones from ``rng``."""
         obs, _ = env.reset(seed=0, options={"start": start, "goal": goal})
+        return self.episode(env, obs, max_steps, rng)
+
+    def episode(self, env, obs, max_steps: int, rng: np.random.Generator | None = None
+                ) -> tuple[np.ndarray, bool, int]:
+        """(states (T, 6) rad, the start first; reached the goal tolerance; steps taken) of the episode
+        ``env`` was just reset into (``obs``: its observation), at most ``max_steps`` steps: the
+        policy's deterministic actions, or uniform random ones from ``rng``."""
         states = [env.unwrapped.configuration]
         reached, steps = False, 0
         for steps in range(1, max_steps + 1):

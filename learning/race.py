@@ -128,18 +128,8 @@ def _dedupe(states: np.ndarray) -> np.ndarray:
 def roll_out(policy: Policy, env, obs) -> tuple[np.ndarray, bool]:
     """The policy's deterministic rollout in ``env`` from its reset observation ``obs``: (states (T, 6)
     rad without repeats, the start first; reached the goal tolerance)."""
-    states = [env.unwrapped.configuration]
-    reached = False
-    for _ in range(policy.max_steps):
-        action, _ = policy.model.predict(policy.normalize(obs), deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        states.append(env.unwrapped.configuration)
-        if info.get("is_success"):
-            reached = True
-            break
-        if terminated or truncated:
-            break
-    return _dedupe(np.array(states)), reached
+    states, reached, _ = policy.episode(env, obs, policy.max_steps)
+    return _dedupe(states), reached
 
 
 def _planned(world, start: np.ndarray, goal_q: np.ndarray | None, time_limit: float, seed: int, sampler=None):

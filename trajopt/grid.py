@@ -242,14 +242,14 @@ def _interval_samples(s, b, a, ks, knots):  # pragma: no cover - compiled
     want = np.zeros(K, dtype=np.bool_)
     for k in ks:
         want[k] = True
-    kin = np.empty(knots.shape[0], dtype=np.int64)
+    kin, kat = np.empty(knots.shape[0], dtype=np.int64), np.empty(knots.shape[0])  # knots inside ks
     m = 0
     for knot in knots:
         i = min(np.searchsorted(s, knot), K)
         if abs(s[i] - knot) > 1e-15:
             k = min(max(np.searchsorted(s, knot, side="right") - 1, 0), K - 1)
             if want[k]:
-                kin[m] = k
+                kin[m], kat[m] = k, knot
                 m += 1
     n7 = _CHECK_U.shape[0]
     M = n7 * ks.shape[0] + m
@@ -260,14 +260,9 @@ def _interval_samples(s, b, a, ks, knots):  # pragma: no cover - compiled
         for u in _CHECK_U:
             sp[q], kk[q] = s[k] + u * h, k
             q += 1
-    m = 0
-    for knot in knots:
-        i = min(np.searchsorted(s, knot), K)
-        if abs(s[i] - knot) > 1e-15:
-            k = min(max(np.searchsorted(s, knot, side="right") - 1, 0), K - 1)
-            if want[k]:
-                sp[q], kk[q] = knot, k
-                q += 1
+    for j in range(m):
+        sp[q], kk[q] = kat[j], kin[j]
+        q += 1
     sd, sdd = np.empty(M), np.empty(M)
     for q in range(M):
         k = kk[q]
