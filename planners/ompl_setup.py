@@ -249,7 +249,7 @@ def make_setup(checker: CollisionChecker, resolution: float = PLANNING_RESOLUTIO
                planner: str | None = None, edge_checks: bool | None = None) -> Setup:
     """SimpleSetup over ``checker`` (any ``envs.CollisionChecker``): bounds = its robot's joint limits,
     validity = ``checker.is_valid``, motion checks every ``resolution`` rad of joint-space distance,
-    path-length objective. A checker with ``state_callbacks`` (the fast backend) answers OMPL through
+    path-length objective. A checker declaring ``state_callbacks`` (the fast backend) answers OMPL through
     them: each state read by an identity projection into a float64 buffer, one compiled call per
     callback, and ``checkMotion`` leaving its first state unchecked, as OMPL's own validator does.
 
@@ -263,10 +263,9 @@ def make_setup(checker: CollisionChecker, resolution: float = PLANNING_RESOLUTIO
     if edge_checks is None:
         edge_checks = checker.abilities.edge_checks
     motion = None
-    callbacks = getattr(checker, "state_callbacks", None)
-    if callbacks is not None:  # the fast backend's lean callbacks: OMPL's states read by an identity projection
+    if checker.abilities.state_callbacks:  # lean callbacks: OMPL's states read by an identity projection
         setup.projection = ob.RealVectorIdentityProjectionEvaluator(setup.space)
-        is_valid_state, motion = callbacks(setup.projection.project, float(resolution))
+        is_valid_state, motion = checker.state_callbacks(setup.projection.project, float(resolution))
         setup.ss.setStateValidityChecker(is_valid_state)
     if edge_checks and planner not in LAST_VALID_PLANNERS:
         setup.validator = EdgeValidator(setup.si, checker, float(resolution), robot.dof, motion)

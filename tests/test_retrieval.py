@@ -111,7 +111,7 @@ def test_a_costly_checker_gives_the_same_answers_and_spends_its_cost(tiny):
         CostlyChecker(checker, -1)
     # every ability it declares is there, so the planners can use each (plan() smooths in one compiled call)
     for ability, method in (("edge_checks", "edge_valid"), ("motion_batches", "motions_valid"),
-                            ("compiled_smoothing", "smooth_bspline")):
+                            ("compiled_smoothing", "smooth_bspline"), ("state_callbacks", "state_callbacks")):
         assert getattr(costly.abilities, ability) == hasattr(costly, method), method
     import planners
 

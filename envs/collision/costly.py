@@ -42,6 +42,8 @@ class CostlyChecker:
             self.motions_valid = self._motions_valid
         if inner.abilities.compiled_smoothing:
             self.smooth_bspline = self._smooth_bspline
+        if inner.abilities.state_callbacks:
+            self.state_callbacks = self._state_callbacks
 
     # the protocol's attributes, read through
     @property
@@ -105,6 +107,23 @@ class CostlyChecker:
         out = self.inner.smooth_bspline(P, resolution, max_steps, min_change)
         self._spend(before)
         return out
+
+    def _state_callbacks(self, read, resolution: float):
+        is_valid_state, check_motion = self.inner.state_callbacks(read, resolution)
+
+        def costly_is_valid_state(state) -> bool:
+            before = self.inner.checks
+            out = is_valid_state(state)
+            self._spend(before)
+            return out
+
+        def costly_check_motion(s1, s2) -> bool:
+            before = self.inner.checks
+            out = check_motion(s1, s2)
+            self._spend(before)
+            return out
+
+        return costly_is_valid_state, costly_check_motion
 
     def why_invalid(self, q) -> str | None:
         return self.inner.why_invalid(q)

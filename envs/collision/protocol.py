@@ -52,7 +52,10 @@ class Abilities:
     in one call, without input checks (planners prefer it to a batch of states they build).
     ``compiled_smoothing``: it has ``smooth_bspline(P, resolution, max_steps, min_change) -> (N', n)``,
     ``planners.smoothing.smooth_bspline``'s result (OMPL's smoothBSpline, the same states bit for bit)
-    in one compiled call. ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
+    in one compiled call. ``state_callbacks``: it has ``state_callbacks(read, resolution) ->
+    (is_valid_state, check_motion)``, lean callbacks for OMPL on its own states (``read(state, out)``
+    writes a state's joint values into ``out``; ``check_motion`` leaves the edge's first state
+    unchecked, as OMPL's own validator does); ``planners.ompl_setup.make_setup`` installs them. ``verify_with``: the backend (a name of ``BACKENDS``) that must re-verify every path
     planned with this checker before it is returned, or None when the checker's own dense re-check
     is enough; that verifier is built by ``envs.collision.factory.make_verifier`` for the same robot,
     scene and margin, and closed by whoever built it."""
@@ -62,6 +65,7 @@ class Abilities:
     batch_checks: bool = False
     motion_batches: bool = False
     compiled_smoothing: bool = False
+    state_callbacks: bool = False
     verify_with: str | None = None
 
 

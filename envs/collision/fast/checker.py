@@ -86,7 +86,7 @@ class FastChecker:
     """
 
     abilities = Abilities(backend="fast", edge_checks=True, batch_checks=True, motion_batches=True,
-                          compiled_smoothing=True)
+                          compiled_smoothing=True, state_callbacks=True)
 
     def __init__(self, robot: Robot | str = "irb140", scene: Scene | str | None = None, margin: float = 0.0,
                  threads: int = 1):
